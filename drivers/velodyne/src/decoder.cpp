@@ -25,8 +25,9 @@ inline std::uint32_t rd32(const std::uint8_t* p) noexcept {
          (static_cast<std::uint32_t>(p[2]) << 16) | (static_cast<std::uint32_t>(p[3]) << 24);
 }
 
+/// Forward step from `from` to `to`, both in 0..35999 [0.01 deg].
 inline std::uint32_t forward_cdeg(std::uint32_t from, std::uint32_t to) noexcept {
-  return (to + kAzimuthUnitsPerTurn - from) % kAzimuthUnitsPerTurn;
+  return to >= from ? to - from : to + kAzimuthUnitsPerTurn - from;
 }
 
 constexpr double kCdegToRad = std::numbers::pi / 18'000.0;
@@ -72,10 +73,28 @@ static_assert(offsetof(Point, y_m) == 4 && offsetof(Point, z_m) == 8 &&
               offsetof(Point, intensity) == 18 && offsetof(Point, ring) == 19 &&
               offsetof(Point, return_type) == 20, "Point layout assumed by the packer");
 
-/// Median of the first n (<= 11) values, element `pick` of them sorted:
-/// insertion sort of a copy (branchy but at most 55 compares).
+
+/// Element `pick` of the first n (<= 11) values sorted (the median step).
+/// A real packet's steps differ by a few 0.01 deg: then a 16-bin histogram
+/// from the smallest (no data-dependent branches but the final scan);
+/// otherwise an insertion sort of a copy.
 inline std::uint32_t select_sorted(std::array<std::uint32_t, kBlocksPerPacket> v, std::size_t n,
                                    std::size_t pick) noexcept {
+  std::uint32_t lo = v[0];
+  std::uint32_t hi = v[0];
+  for (std::size_t i = 1; i < n; ++i) {
+    lo = std::min(lo, v[i]);
+    hi = std::max(hi, v[i]);
+  }
+  if (hi - lo < 16) {
+    std::array<std::uint8_t, 16> count{};
+    for (std::size_t i = 0; i < n; ++i) ++count[v[i] - lo];
+    std::size_t seen = 0;
+    for (std::uint32_t k = 0; k < 16; ++k) {
+      seen += count[k];
+      if (seen > pick) return lo + k;
+    }
+  }
   for (std::size_t i = 1; i < n; ++i) {
     const std::uint32_t x = v[i];
     std::size_t k = i;
@@ -89,6 +108,29 @@ inline std::uint32_t select_sorted(std::array<std::uint32_t, kBlocksPerPacket> v
 }
 
 }  // namespace
+
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__ELF__) && \
+    !defined(STAGE_VELODYNE_NO_MULTIVERSION)
+// Two clones picked once at load time (ifunc): AVX2 (8-lane record passes,
+// 3-operand encoding) where the CPU has it, else the baseline x86-64 (SSE2).
+// Same operations, no FMA contraction in either: identical results.
+// -DSTAGE_VELODYNE_NO_MULTIVERSION builds the baseline only (to test it on
+// an AVX2 machine).
+#define STAGE_VLP_CLONES [[gnu::target_clones("avx2", "default")]]
+#define STAGE_VLP_INLINE [[gnu::always_inline]] inline
+#define STAGE_VLP_MULTIVERSIONED 1
+#define STAGE_VLP_LAMBDA_INLINE __attribute__((always_inline))
+namespace {
+// Generic vectors for the AVX2 clone's paths (see byte_shuffle_).
+using V16u8 = std::uint8_t __attribute__((vector_size(16)));
+using V8f = float __attribute__((vector_size(32)));
+using V8i = std::int32_t __attribute__((vector_size(32)));
+}  // namespace
+#else
+#define STAGE_VLP_CLONES
+#define STAGE_VLP_INLINE inline
+#define STAGE_VLP_LAMBDA_INLINE
+#endif
 
 const char* to_string(DecodeStatus status) noexcept {
   switch (status) {
@@ -107,7 +149,9 @@ Decoder::Decoder(const Calibration& calibration, const DecoderOptions& options)
     : calibration_(calibration),
       options_(options),
       cos_table_(kAzimuthUnitsPerTurn),
-      sin_table_(kAzimuthUnitsPerTurn) {
+      sin_table_(kAzimuthUnitsPerTurn),
+      cos_sin_f_(kAzimuthUnitsPerTurn),
+      step_f_(kMaxBlockStepCdeg + 1) {
   const double min_raw = std::ceil(static_cast<double>(options.min_range_m) / kDistanceResolutionM);
   const double max_raw = std::floor(static_cast<double>(options.max_range_m) / kDistanceResolutionM);
   min_range_raw_ = static_cast<std::uint32_t>(std::clamp(min_raw, 1.0, 65535.0));
@@ -116,9 +160,17 @@ Decoder::Decoder(const Calibration& calibration, const DecoderOptions& options)
     min_range_raw_ = 0x10000;
     max_range_raw_ = 0x10000;
   }
+#if defined(STAGE_VLP_MULTIVERSIONED)
+  byte_shuffle_ = __builtin_cpu_supports("avx2");  // the condition the ifunc resolver uses
+#endif
   for (std::uint32_t i = 0; i < kAzimuthUnitsPerTurn; ++i) {
     cos_table_[i] = std::cos(static_cast<double>(i) * kCdegToRad);
     sin_table_[i] = std::sin(static_cast<double>(i) * kCdegToRad);
+    cos_sin_f_[i] = {static_cast<float>(cos_table_[i]), static_cast<float>(sin_table_[i])};
+  }
+  for (std::uint32_t gap = 0; gap <= kMaxBlockStepCdeg; ++gap) {
+    const auto rad_per_k = static_cast<float>(static_cast<double>(gap) * kCdegToRad / 48.0);
+    step_f_[gap] = {rad_per_k, 0.5F * rad_per_k * rad_per_k};
   }
   for (std::size_t j = 0; j < kRecordsPerBlock; ++j) {
     const std::size_t l = j % kLasers;
@@ -132,32 +184,29 @@ Decoder::Decoder(const Calibration& calibration, const DecoderOptions& options)
   }
 }
 
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__ELF__) && \
-    !defined(STAGE_VELODYNE_NO_MULTIVERSION)
-// Two clones picked once at load time (ifunc): AVX2 (8-lane record passes,
-// 3-operand encoding) where the CPU has it, else the baseline x86-64 (SSE2).
-// Same operations, no FMA contraction in either: identical results.
-// -DSTAGE_VELODYNE_NO_MULTIVERSION builds the baseline only (to test it on
-// an AVX2 machine).
-#define STAGE_VLP_CLONES [[gnu::target_clones("avx2", "default")]]
-#define STAGE_VLP_INLINE [[gnu::always_inline]] inline
-#else
-#define STAGE_VLP_CLONES
-#define STAGE_VLP_INLINE inline
-#endif
 
 DecodeStatus Decoder::decode(std::span<const std::uint8_t> payload,
                              PacketPoints& out) const noexcept {
+  const DecodeStatus status = decode_header(payload, out);
+  if (status != DecodeStatus::kOk) return status;
+  (void)decode_points(payload, out, out.points.data(), 0);
+  return DecodeStatus::kOk;
+}
+
+DecodeStatus Decoder::decode_header(std::span<const std::uint8_t> payload,
+                                    PacketPoints& out) const noexcept {
   out.point_count = 0;
   out.firing_count = 0;
   out.unique_firings = 0;
   if (payload.size() != kDataPacketSize) return DecodeStatus::kWrongSize;
   const std::uint8_t* data = payload.data();
+  std::array<std::uint16_t, kBlocksPerPacket> raw_az{};
   for (std::size_t b = 0; b < kBlocksPerPacket; ++b) {
     const std::uint8_t* block = data + b * kBlockSize;
     if (rd16(block) != kBlockFlag) return DecodeStatus::kBadBlockFlag;
+    raw_az[b] = rd16(block + 2);
     // 36000 occurs in real captures (= 0 deg); larger values are corrupt.
-    if (rd16(block + 2) > kAzimuthUnitsPerTurn) return DecodeStatus::kBadAzimuth;
+    if (raw_az[b] > kAzimuthUnitsPerTurn) return DecodeStatus::kBadAzimuth;
   }
   const std::uint8_t mode = data[kReturnModeOffset];
   if (mode != static_cast<std::uint8_t>(ReturnMode::kStrongest) &&
@@ -170,25 +219,14 @@ DecodeStatus Decoder::decode(std::span<const std::uint8_t> payload,
   out.device_time_us = stamp;
   out.return_mode = static_cast<ReturnMode>(mode);
   out.product_id = data[kProductOffset];
-  if (options_.convention == Convention::kRos) {
-    decode_points_ros(data, out);
-  } else {
-    decode_points_veloview(data, out);
-  }
-  return DecodeStatus::kOk;
-}
 
-template <Convention kConv>
-STAGE_VLP_INLINE void Decoder::decode_points(const std::uint8_t* data, PacketPoints& out) const noexcept {
+  const bool ros = options_.convention == Convention::kRos;
   const bool dual = out.return_mode == ReturnMode::kDual;
   const std::size_t stride = dual ? 2 : 1;               // blocks sharing one firing time
   const std::size_t unique = kBlocksPerPacket / stride;  // 12 or 6 distinct azimuths
-
   std::array<std::uint32_t, kBlocksPerPacket> az{};
-  std::array<std::uint16_t, kBlocksPerPacket> raw_az{};
-  for (std::size_t b = 0; b < kBlocksPerPacket; ++b) {
-    raw_az[b] = rd16(data + b * kBlockSize + 2);
-    az[b] = raw_az[b] % kAzimuthUnitsPerTurn;
+  for (std::size_t b = 0; b < kBlocksPerPacket; ++b) {  // 36000 is 0 (checked <= 36000)
+    az[b] = raw_az[b] - (raw_az[b] >= kAzimuthUnitsPerTurn ? kAzimuthUnitsPerTurn : 0U);
   }
 
   // Forward steps between consecutive distinct azimuths and their median.
@@ -199,30 +237,89 @@ STAGE_VLP_INLINE void Decoder::decode_points(const std::uint8_t* data, PacketPoi
   }
   // kRos: the true median (index 5 of 11). kVeloView: VeloView takes element
   // unique / 2 of the sorted steps (index 6 of 11), reproduced here.
-  const std::size_t pick =
-      kConv == Convention::kRos ? n_gaps / 2 : std::min(unique / 2, n_gaps - 1);
+  const std::size_t pick = ros ? n_gaps / 2 : std::min(unique / 2, n_gaps - 1);
   const std::uint32_t median = select_sorted(gaps, n_gaps, pick);
   out.block_azimuth_step_cdeg = static_cast<std::uint16_t>(std::min<std::uint32_t>(median, 0xFFFF));
 
+  // Per block: the interpolation step, and its two firings. The second
+  // firing's first laser is at k = 24 (kInterpK): block azimuth +
+  // floor((24 gap + 24) / 48), the value the record pass computes for it.
+  // Also the forward travel of the cut azimuths through the packet (36000
+  // read as 0) and whether the raw cut azimuth ever decreases, for the
+  // assembler's once-per-packet test.
+  std::uint32_t travel = 0;
+  bool decreases = false;
+  std::uint32_t prev_raw = 0;   // previous firing's cut azimuth, raw
+  std::uint32_t prev_norm = 0;  // and in 0..35999
+  for (std::size_t b = 0; b < kBlocksPerPacket; ++b) {
+    const std::size_t u = dual ? b / 2 : b;
+    std::uint32_t gap = median;
+    if (ros && u < n_gaps && gaps[u] <= 2 * median + 10) gap = gaps[u];
+    gap = std::min(gap, kMaxBlockStepCdeg);
+    out.block_step_cdeg[b] = static_cast<std::uint16_t>(gap);
+    const std::uint32_t t_block_ns = static_cast<std::uint32_t>(2 * u) * kFiringPeriodNs;
+    std::uint32_t az1 = az[b] + (gap * 24 + 24) / 48;
+    az1 -= az1 >= kAzimuthUnitsPerTurn ? kAzimuthUnitsPerTurn : 0U;
+    const std::uint32_t cut0 = ros ? az[b] : raw_az[b];
+    const std::uint32_t cut1 = ros ? az1 : raw_az[b];
+    const std::uint32_t norm1 = ros ? az1 : az[b];
+    if (b > 0) {
+      travel += forward_cdeg(prev_norm, az[b]);
+      decreases |= cut0 < prev_raw;
+    }
+    travel += forward_cdeg(az[b], norm1);
+    decreases |= cut1 < cut0;
+    prev_raw = cut1;
+    prev_norm = norm1;
+    out.firings[b * kFiringsPerBlock] =
+        Firing{static_cast<std::uint16_t>(az[b]), static_cast<std::uint16_t>(cut0), 0, 0, t_block_ns};
+    out.firings[b * kFiringsPerBlock + 1] = Firing{static_cast<std::uint16_t>(az1),
+                                                   static_cast<std::uint16_t>(cut1), 0, 0,
+                                                   t_block_ns + kFiringPeriodNs};
+  }
+  out.cut_travel_cdeg = travel;
+  out.cut_azimuth_decreases = decreases;
+  out.firing_count = static_cast<std::uint16_t>(kFiringsPerPacket);
+  out.unique_firings = static_cast<std::uint16_t>(unique * kFiringsPerBlock);
+  return DecodeStatus::kOk;
+}
+
+std::size_t Decoder::decode_points(std::span<const std::uint8_t> payload, PacketPoints& out,
+                                   Point* dst, std::uint32_t time_base_ns) const noexcept {
+  if (payload.size() != kDataPacketSize || out.firing_count != kFiringsPerPacket || dst == nullptr) {
+    out.point_count = 0;  // not a packet decode_header() accepted
+    return 0;
+  }
+  const std::uint32_t n = options_.convention == Convention::kRos
+                              ? decode_records_ros(payload.data(), out, dst, time_base_ns)
+                              : decode_records_veloview(payload.data(), out, dst, time_base_ns);
+  out.point_count = static_cast<std::uint16_t>(n);
+  return n;
+}
+
+template <Convention kConv>
+STAGE_VLP_INLINE std::uint32_t Decoder::decode_records(const std::uint8_t* data, PacketPoints& out,
+                                                       Point* dst,
+                                                       std::uint32_t time_base_ns) const noexcept {
+  const bool dual = out.return_mode == ReturnMode::kDual;
   const ReturnType single_type =
       out.return_mode == ReturnMode::kLast ? ReturnType::kLast : ReturnType::kStrongest;
   const auto min_raw = static_cast<std::int32_t>(min_range_raw_);
   const auto max_raw = static_cast<std::int32_t>(max_range_raw_);
-  Point* pts = out.points.data();
+  Point* pts = dst;
   std::uint32_t n = 0;
 
   for (std::size_t b = 0; b < kBlocksPerPacket; ++b) {
     const std::uint8_t* rec = data + b * kBlockSize + 4;
-    const std::size_t u = b / stride;
-    const std::uint32_t block_az = az[b];
-    std::uint32_t gap = median;
-    if constexpr (kConv == Convention::kRos) {
-      if (u < n_gaps && gaps[u] <= 2 * median + 10) gap = gaps[u];
-    }
-    gap = std::min(gap, kMaxBlockStepCdeg);
+    const std::size_t u = dual ? b / 2 : b;  // firing-time block (pairs share one in dual mode)
+    // decode_header() wrote both in range; kept in range whatever `out` holds.
+    const std::uint32_t block_az =
+        std::min<std::uint32_t>(out.firings[b * kFiringsPerBlock].azimuth_cdeg, kAzimuthUnitsPerTurn - 1);
+    const std::uint32_t gap = std::min<std::uint32_t>(out.block_step_cdeg[b], kMaxBlockStepCdeg);
     const ReturnType type =
         dual ? ((b % 2 == 0) ? ReturnType::kDualLast : ReturnType::kDualStrongest) : single_type;
-    const std::uint32_t t_block_ns = static_cast<std::uint32_t>(2 * u) * kFiringPeriodNs;
+    // Time of the block's first firing, plus the caller's base (wrapping) [ns].
+    const std::uint32_t t_block_ns = static_cast<std::uint32_t>(2 * u) * kFiringPeriodNs + time_base_ns;
 
     // Phase 1, branch-free over the 32 records (vectorisable): coordinates,
     // azimuth and validity of every record. (Scratch arrays: every element
@@ -238,11 +335,25 @@ STAGE_VLP_INLINE void Decoder::decode_points(const std::uint8_t* data, PacketPoi
 #if defined(__SSE2__)
     // 16 bytes at record 4k hold records 4k..4k+3 at byte offsets 0, 3, 6, 9;
     // the last load ends at payload byte 1204.
-    for (std::size_t j = 0; j < kRecordsPerBlock; j += 4) {
-      const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(rec + 3 * j));
-      const __m128i d01 = _mm_unpacklo_epi32(v, _mm_srli_si128(v, 3));
-      const __m128i d23 = _mm_unpacklo_epi32(_mm_srli_si128(v, 6), _mm_srli_si128(v, 9));
-      _mm_store_si128(reinterpret_cast<__m128i*>(words.data() + j), _mm_unpacklo_epi64(d01, d23));
+#if defined(STAGE_VLP_MULTIVERSIONED)
+    if (byte_shuffle_) {
+      // Only true in the AVX2 clone, which emits this shuffle as one vpshufb
+      // (the baseline clone would lower it to byte moves).
+      for (std::size_t j = 0; j < kRecordsPerBlock; j += 4) {
+        V16u8 v;
+        std::memcpy(&v, rec + 3 * j, sizeof(v));
+        const V16u8 w = __builtin_shufflevector(v, v, 0, 1, 2, 3, 3, 4, 5, 6, 6, 7, 8, 9, 9, 10, 11, 12);
+        std::memcpy(words.data() + j, &w, sizeof(w));
+      }
+    } else
+#endif
+    {
+      for (std::size_t j = 0; j < kRecordsPerBlock; j += 4) {
+        const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(rec + 3 * j));
+        const __m128i d01 = _mm_unpacklo_epi32(v, _mm_srli_si128(v, 3));
+        const __m128i d23 = _mm_unpacklo_epi32(_mm_srli_si128(v, 6), _mm_srli_si128(v, 9));
+        _mm_store_si128(reinterpret_cast<__m128i*>(words.data() + j), _mm_unpacklo_epi64(d01, d23));
+      }
     }
 #else
     for (std::size_t j = 0; j < kRecordsPerBlock; ++j) {
@@ -267,13 +378,13 @@ STAGE_VLP_INLINE void Decoder::decode_points(const std::uint8_t* data, PacketPoi
                     ? static_cast<std::int32_t>(kAzimuthUnitsPerTurn) : 0;
     }
     for (std::size_t j = 0; j < kRecordsPerBlock; ++j) {
-      valid[j] = (raws[j] >= min_raw && raws[j] <= max_raw) ? 1 : 0;
+      valid[j] = (raws[j] >= min_raw && raws[j] <= max_raw) ? -1 : 0;  // all ones: kept
     }
     if constexpr (kConv == Convention::kRos) {
-      const float ca = static_cast<float>(cos_table_[block_az]);
-      const float sa = static_cast<float>(sin_table_[block_az]);
-      const float gap_rad_per_k = static_cast<float>(static_cast<double>(gap) * kCdegToRad / 48.0);
-      const float half_sq = 0.5F * gap_rad_per_k * gap_rad_per_k;
+      const float ca = cos_sin_f_[block_az][0];
+      const float sa = cos_sin_f_[block_az][1];
+      const float gap_rad_per_k = step_f_[gap][0];
+      const float half_sq = step_f_[gap][1];
       for (std::size_t j = 0; j < kRecordsPerBlock; ++j) {
         const float raw_f = static_cast<float>(raws[j]);
         const float delta = gap_rad_per_k * kInterpKf[j];
@@ -296,54 +407,54 @@ STAGE_VLP_INLINE void Decoder::decode_points(const std::uint8_t* data, PacketPoi
         zs[j] = static_cast<float>(d_m * calibration_.sin_vertical(l));
       }
     }
+    // The Point's last two words but the return type: azimuth | intensity << 16 | ring << 24.
+    alignas(64) std::array<std::uint32_t, kRecordsPerBlock> tails;
+    for (std::size_t j = 0; j < kRecordsPerBlock; ++j) {
+      tails[j] = static_cast<std::uint32_t>(azs[j]) | (words[j] & 0x00FF'0000U) | per_record_.ring_bits[j];
+    }
 
 #if defined(__SSE2__)
     // Phase 2 (SSE2): four records at a time are transposed into four Points
     // (x y z t | azimuth, intensity, ring, type) and stored at the running
     // output index; a dropped record's Point is overwritten by the next one.
+    // In the AVX2 clone, eight records that are all kept are written with
+    // six 32-byte stores (the same transpose, one per 128-bit lane).
     const __m128i t_block_v = _mm_set1_epi32(static_cast<int>(t_block_ns));
     const __m128 type_v = _mm_castsi128_ps(_mm_set1_epi32(static_cast<int>(type)));
-    const __m128i intensity_mask = _mm_set1_epi32(0x00FF0000);
-    for (std::size_t g = 0; g < kRecordsPerBlock; g += 4) {
-      if (g % kLasers == 0) {
-        const std::size_t f = g / kLasers;
-        Firing& firing = out.firings[b * kFiringsPerBlock + f];
-        firing.first_point = static_cast<std::uint16_t>(n);
-        firing.time_offset_ns = t_block_ns + static_cast<std::uint32_t>(f) * kFiringPeriodNs;
-        firing.azimuth_cdeg = static_cast<std::uint16_t>(azs[f * kLasers]);
-        firing.cut_azimuth_cdeg = kConv == Convention::kRos ? firing.azimuth_cdeg : raw_az[b];
-      }
+    const auto group4 = [&](std::size_t g, std::uint32_t mask) STAGE_VLP_LAMBDA_INLINE {
       const __m128 x = _mm_load_ps(xs.data() + g);
       const __m128 y = _mm_load_ps(ys.data() + g);
       const __m128 z = _mm_load_ps(zs.data() + g);
       const __m128 t = _mm_castsi128_ps(_mm_add_epi32(
           t_block_v, _mm_load_si128(reinterpret_cast<const __m128i*>(kRecordTimeNs.data() + g))));
-      const __m128i az_v = _mm_load_si128(reinterpret_cast<const __m128i*>(azs.data() + g));
-      const __m128i word_v = _mm_load_si128(reinterpret_cast<const __m128i*>(words.data() + g));
-      const __m128i ring_v =
-          _mm_load_si128(reinterpret_cast<const __m128i*>(per_record_.ring_bits.data() + g));
-      const __m128 tail = _mm_castsi128_ps(
-          _mm_or_si128(_mm_or_si128(az_v, _mm_and_si128(word_v, intensity_mask)), ring_v));
-      const __m128i valid_v = _mm_load_si128(reinterpret_cast<const __m128i*>(valid.data() + g));
-      const auto mask = static_cast<std::uint32_t>(
-          _mm_movemask_ps(_mm_castsi128_ps(_mm_slli_epi32(valid_v, 31))));
+      const __m128 tail =
+          _mm_castsi128_ps(_mm_load_si128(reinterpret_cast<const __m128i*>(tails.data() + g)));
       // 4x4 transpose of x, y, z, t.
       const __m128 xy_lo = _mm_unpacklo_ps(x, y);  // x0 y0 x1 y1
       const __m128 xy_hi = _mm_unpackhi_ps(x, y);  // x2 y2 x3 y3
       const __m128 zt_lo = _mm_unpacklo_ps(z, t);  // z0 t0 z1 t1
       const __m128 zt_hi = _mm_unpackhi_ps(z, t);  // z2 t2 z3 t3
       const __m128 r0 = _mm_movelh_ps(xy_lo, zt_lo);
-      const __m128 r1 = _mm_movehl_ps(zt_lo, xy_lo);
       const __m128 r2 = _mm_movelh_ps(xy_hi, zt_hi);
-      const __m128 r3 = _mm_movehl_ps(zt_hi, xy_hi);
       const __m128 ac_lo = _mm_unpacklo_ps(tail, type_v);  // a0 c0 a1 c1
       const __m128 ac_hi = _mm_unpackhi_ps(tail, type_v);  // a2 c2 a3 c3
       float* p = reinterpret_cast<float*>(pts + n);
+      if (mask == 0xFU) {
+        // All four kept (most groups): four consecutive Points, six 16-byte stores.
+        _mm_storeu_ps(p, r0);                                                          // x0 y0 z0 t0
+        _mm_storeu_ps(p + 4, _mm_shuffle_ps(ac_lo, xy_lo, _MM_SHUFFLE(3, 2, 1, 0)));   // a0 c0 x1 y1
+        _mm_storeu_ps(p + 8, _mm_shuffle_ps(zt_lo, ac_lo, _MM_SHUFFLE(3, 2, 3, 2)));   // z1 t1 a1 c1
+        _mm_storeu_ps(p + 12, r2);                                                     // x2 y2 z2 t2
+        _mm_storeu_ps(p + 16, _mm_shuffle_ps(ac_hi, xy_hi, _MM_SHUFFLE(3, 2, 1, 0)));  // a2 c2 x3 y3
+        _mm_storeu_ps(p + 20, _mm_shuffle_ps(zt_hi, ac_hi, _MM_SHUFFLE(3, 2, 3, 2)));  // z3 t3 a3 c3
+        n += 4;
+        return;
+      }
       _mm_storeu_ps(p, r0);
       _mm_storel_epi64(reinterpret_cast<__m128i*>(p + 4), _mm_castps_si128(ac_lo));
       n += mask & 1U;
       p = reinterpret_cast<float*>(pts + n);
-      _mm_storeu_ps(p, r1);
+      _mm_storeu_ps(p, _mm_movehl_ps(zt_lo, xy_lo));
       _mm_storel_epi64(reinterpret_cast<__m128i*>(p + 4), _mm_castps_si128(_mm_movehl_ps(ac_lo, ac_lo)));
       n += (mask >> 1) & 1U;
       p = reinterpret_cast<float*>(pts + n);
@@ -351,13 +462,74 @@ STAGE_VLP_INLINE void Decoder::decode_points(const std::uint8_t* data, PacketPoi
       _mm_storel_epi64(reinterpret_cast<__m128i*>(p + 4), _mm_castps_si128(ac_hi));
       n += (mask >> 2) & 1U;
       p = reinterpret_cast<float*>(pts + n);
-      _mm_storeu_ps(p, r3);
+      _mm_storeu_ps(p, _mm_movehl_ps(zt_hi, xy_hi));
       _mm_storel_epi64(reinterpret_cast<__m128i*>(p + 4), _mm_castps_si128(_mm_movehl_ps(ac_hi, ac_hi)));
       n += (mask >> 3) & 1U;
-      if (g % kLasers == kLasers - 4) {
-        Firing& firing = out.firings[b * kFiringsPerBlock + g / kLasers];
-        firing.point_count = static_cast<std::uint16_t>(n - firing.first_point);
+    };
+    for (std::size_t f = 0; f < kFiringsPerBlock; ++f) {
+      Firing& firing = out.firings[b * kFiringsPerBlock + f];
+      const std::uint32_t first = n;
+      for (std::size_t g = f * kLasers; g < (f + 1) * kLasers; g += 8) {
+        const auto* valid_v = reinterpret_cast<const __m128i*>(valid.data() + g);
+        const auto mask8 =
+            static_cast<std::uint32_t>(_mm_movemask_ps(_mm_castsi128_ps(_mm_load_si128(valid_v))) |
+                                       (_mm_movemask_ps(_mm_castsi128_ps(_mm_load_si128(valid_v + 1))) << 4));
+#if defined(STAGE_VLP_MULTIVERSIONED)
+        if (byte_shuffle_ && mask8 == 0xFFU) {
+          // Eight kept records, AVX2 clone only (generic 32-byte vectors: one
+          // instruction each there). Per 128-bit lane the same transpose as
+          // group4 (lane 0: points 0..3, lane 1: points 4..7); the 32-byte
+          // stores then pair the lanes' 16-byte chunks.
+          V8f x8, y8, z8, a8;
+          V8i t8;
+          std::memcpy(&x8, xs.data() + g, sizeof(x8));
+          std::memcpy(&y8, ys.data() + g, sizeof(y8));
+          std::memcpy(&z8, zs.data() + g, sizeof(z8));
+          std::memcpy(&a8, tails.data() + g, sizeof(a8));
+          std::memcpy(&t8, kRecordTimeNs.data() + g, sizeof(t8));
+          t8 += static_cast<std::int32_t>(t_block_ns);
+          V8f tf8;
+          std::memcpy(&tf8, &t8, sizeof(tf8));
+          V8f c8;
+          const V8i c8i = {static_cast<std::int32_t>(type), static_cast<std::int32_t>(type),
+                           static_cast<std::int32_t>(type), static_cast<std::int32_t>(type),
+                           static_cast<std::int32_t>(type), static_cast<std::int32_t>(type),
+                           static_cast<std::int32_t>(type), static_cast<std::int32_t>(type)};
+          std::memcpy(&c8, &c8i, sizeof(c8));
+          const V8f xy_lo = __builtin_shufflevector(x8, y8, 0, 8, 1, 9, 4, 12, 5, 13);
+          const V8f xy_hi = __builtin_shufflevector(x8, y8, 2, 10, 3, 11, 6, 14, 7, 15);
+          const V8f zt_lo = __builtin_shufflevector(z8, tf8, 0, 8, 1, 9, 4, 12, 5, 13);
+          const V8f zt_hi = __builtin_shufflevector(z8, tf8, 2, 10, 3, 11, 6, 14, 7, 15);
+          const V8f ac_lo = __builtin_shufflevector(a8, c8, 0, 8, 1, 9, 4, 12, 5, 13);
+          const V8f ac_hi = __builtin_shufflevector(a8, c8, 2, 10, 3, 11, 6, 14, 7, 15);
+          const V8f k0 = __builtin_shufflevector(xy_lo, zt_lo, 0, 1, 8, 9, 4, 5, 12, 13);   // x0 y0 z0 t0
+          const V8f k1 = __builtin_shufflevector(ac_lo, xy_lo, 0, 1, 10, 11, 4, 5, 14, 15);  // a0 c0 x1 y1
+          const V8f k2 = __builtin_shufflevector(zt_lo, ac_lo, 2, 3, 10, 11, 6, 7, 14, 15);  // z1 t1 a1 c1
+          const V8f k3 = __builtin_shufflevector(xy_hi, zt_hi, 0, 1, 8, 9, 4, 5, 12, 13);   // x2 y2 z2 t2
+          const V8f k4 = __builtin_shufflevector(ac_hi, xy_hi, 0, 1, 10, 11, 4, 5, 14, 15);  // a2 c2 x3 y3
+          const V8f k5 = __builtin_shufflevector(zt_hi, ac_hi, 2, 3, 10, 11, 6, 7, 14, 15);  // z3 t3 a3 c3
+          const V8f o0 = __builtin_shufflevector(k0, k1, 0, 1, 2, 3, 8, 9, 10, 11);
+          const V8f o1 = __builtin_shufflevector(k2, k3, 0, 1, 2, 3, 8, 9, 10, 11);
+          const V8f o2 = __builtin_shufflevector(k4, k5, 0, 1, 2, 3, 8, 9, 10, 11);
+          const V8f o3 = __builtin_shufflevector(k0, k1, 4, 5, 6, 7, 12, 13, 14, 15);
+          const V8f o4 = __builtin_shufflevector(k2, k3, 4, 5, 6, 7, 12, 13, 14, 15);
+          const V8f o5 = __builtin_shufflevector(k4, k5, 4, 5, 6, 7, 12, 13, 14, 15);
+          auto* p = reinterpret_cast<unsigned char*>(pts + n);
+          std::memcpy(p, &o0, 32);
+          std::memcpy(p + 32, &o1, 32);
+          std::memcpy(p + 64, &o2, 32);
+          std::memcpy(p + 96, &o3, 32);
+          std::memcpy(p + 128, &o4, 32);
+          std::memcpy(p + 160, &o5, 32);
+          n += 8;
+          continue;
+        }
+#endif
+        group4(g, mask8 & 0xFU);
+        group4(g + 4, mask8 >> 4);
       }
+      firing.first_point = static_cast<std::uint16_t>(first);
+      firing.point_count = static_cast<std::uint16_t>(n - first);
     }
 #else
     // Phase 1b, vectorisable: each record as the three 64-bit words of its Point.
@@ -370,9 +542,7 @@ STAGE_VLP_INLINE void Decoder::decode_points(const std::uint8_t* data, PacketPoi
                 (std::uint64_t{std::bit_cast<std::uint32_t>(ys[j])} << 32);
       w_zt[j] = std::uint64_t{std::bit_cast<std::uint32_t>(zs[j])} |
                 (std::uint64_t{t_block_ns + kRecordTimeNs[j]} << 32);
-      w_tail[j] = std::uint64_t{static_cast<std::uint32_t>(azs[j])} |
-                  (std::uint64_t{(words[j] >> 16) & 0xFFU} << 16) |
-                  (std::uint64_t{per_record_.ring[j]} << 24) | type_bits;
+      w_tail[j] = std::uint64_t{tails[j]} | type_bits;
     }
 
     // Phase 2 (portable): firings and compaction (records out of range are overwritten).
@@ -380,32 +550,28 @@ STAGE_VLP_INLINE void Decoder::decode_points(const std::uint8_t* data, PacketPoi
       Firing& firing = out.firings[b * kFiringsPerBlock + f];
       const std::uint32_t first = n;
       firing.first_point = static_cast<std::uint16_t>(first);
-      firing.time_offset_ns = t_block_ns + static_cast<std::uint32_t>(f) * kFiringPeriodNs;
-      firing.azimuth_cdeg = static_cast<std::uint16_t>(azs[f * kLasers]);
-      firing.cut_azimuth_cdeg = kConv == Convention::kRos ? firing.azimuth_cdeg : raw_az[b];
       for (std::size_t l = 0; l < kLasers; ++l) {
         const std::size_t j = f * kLasers + l;
         const std::uint64_t words3[3] = {w_xy[j], w_zt[j], w_tail[j]};
         std::memcpy(static_cast<void*>(pts + n), words3, sizeof(Point));
-        n += static_cast<std::uint32_t>(valid[j]);
+        n += static_cast<std::uint32_t>(valid[j]) & 1U;
       }
       firing.point_count = static_cast<std::uint16_t>(n - first);
     }
 #endif
   }
-  out.firing_count = static_cast<std::uint16_t>(kFiringsPerPacket);
-  out.point_count = static_cast<std::uint16_t>(n);
-  out.unique_firings = static_cast<std::uint16_t>(unique * kFiringsPerBlock);
+  return n;
 }
 
-STAGE_VLP_CLONES void Decoder::decode_points_ros(const std::uint8_t* data,
-                                                 PacketPoints& out) const noexcept {
-  decode_points<Convention::kRos>(data, out);
+STAGE_VLP_CLONES std::uint32_t Decoder::decode_records_ros(const std::uint8_t* data, PacketPoints& out,
+                                                           Point* dst,
+                                                           std::uint32_t time_base_ns) const noexcept {
+  return decode_records<Convention::kRos>(data, out, dst, time_base_ns);
 }
 
-STAGE_VLP_CLONES void Decoder::decode_points_veloview(const std::uint8_t* data,
-                                                      PacketPoints& out) const noexcept {
-  decode_points<Convention::kVeloView>(data, out);
+STAGE_VLP_CLONES std::uint32_t Decoder::decode_records_veloview(
+    const std::uint8_t* data, PacketPoints& out, Point* dst, std::uint32_t time_base_ns) const noexcept {
+  return decode_records<Convention::kVeloView>(data, out, dst, time_base_ns);
 }
 
 namespace {

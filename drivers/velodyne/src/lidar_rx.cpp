@@ -165,13 +165,15 @@ void LidarRx::handle(const Datagram& d, Port port, core::Duration wall_minus_mon
     wrong_size_.add();
     return;
   }
-  const DecodeStatus status = decoder_.decode(d.payload, packet_);
+  // Header first (the stamp needs the device time), then the points decoded
+  // straight into the scan buffer by the assembler.
+  const DecodeStatus status = decoder_.decode_header(d.payload, packet_);
   if (status != DecodeStatus::kOk) {
     decode_errors_[static_cast<std::size_t>(status)].add();
     return;
   }
   const core::Time stamp = time_.update(packet_.device_time_us, host_rx, wall_rx);
-  assembler_.add_packet(packet_, stamp);
+  (void)assembler_.add_payload(decoder_, d.payload, packet_, stamp);
   data_packets_.add();
   if (d.has_kernel_time) packet_latency_.record(core::MonotonicClock::now() - host_rx);
 }

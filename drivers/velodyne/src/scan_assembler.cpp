@@ -255,6 +255,91 @@ void ScanAssembler::add_packet(const PacketPoints& packet, core::Time packet_sta
   flush_run();
 }
 
+bool ScanAssembler::stays_in_scan(const PacketPoints& packet, std::uint32_t& travel) const noexcept {
+  if (current_ == nullptr || !have_prev_ || packet.firing_count != kFiringsPerPacket ||
+      packet.return_mode == ReturnMode::kDual || current_->free_points() < kMaxPointsPerPacket) {
+    return false;
+  }
+  // Rule 3: no device-time gap.
+  const auto dt_us = static_cast<std::uint32_t>(
+      (std::uint64_t{packet.device_time_us} + kUsPerHour - prev_device_us_) % kUsPerHour);
+  if (dt_us > max_gap_us_) return false;
+  // Rules 1 and 2 for the whole packet at once: the firings' forward steps
+  // from the previous firing chain into one arc (p, p + travel]. While it is
+  // at most half a turn no step can be a backward one, and a firing crosses
+  // the cut exactly when the arc contains it (kCrossing); kAzimuthDecrease
+  // needs a non-decreasing raw azimuth. The decoder summed the steps inside
+  // the packet (PacketPoints::cut_travel_cdeg).
+  const std::uint32_t first_raw = packet.firings[0].cut_azimuth_cdeg;
+  travel = forward(prev_cut_az_, first_raw) + packet.cut_travel_cdeg;
+  const bool decrease = first_raw < prev_cut_az_ || packet.cut_azimuth_decreases;
+  if (travel > kTurn / 2) return false;
+  if (rule_ == CutRule::kCrossing) {
+    const std::uint32_t to_cut = forward(prev_cut_az_, cut_cdeg_);
+    return to_cut == 0 || to_cut > travel;
+  }
+  return !decrease;
+}
+
+std::size_t ScanAssembler::add_payload(const Decoder& decoder, std::span<const std::uint8_t> payload,
+                                       PacketPoints& packet, core::Time packet_stamp) noexcept {
+  if (payload.size() != kDataPacketSize || packet.firing_count != kFiringsPerPacket) {
+    ++stats_.bad_payloads;  // not a payload decode_header() accepted into `packet`
+    return 0;
+  }
+  std::uint32_t travel = 0;  // forward azimuth the packet's firings cover
+  if (!stays_in_scan(packet, travel)) {
+    const std::size_t n = decoder.decode_points(payload, packet, packet.points.data(), 0);
+    add_packet(packet, packet_stamp);
+    return n;
+  }
+  // What add_packet() does for a packet whose firings all stay in the
+  // current scan (single return, no gap, no cut, no backward step), per
+  // packet instead of per firing.
+  ++stats_.packets;
+  ++packets_in_place_;
+  prev_device_us_ = packet.device_time_us;
+  Scan& scan = *current_;
+  const Firing& first = packet.firings[0];
+  const Firing& last = packet.firings[kFiringsPerPacket - 1];
+  // Rule 4 on the packet's first firing.
+  const std::uint32_t firing_step = packet.block_azimuth_step_cdeg / 2U;
+  const std::uint32_t step0 = forward(prev_cut_az_, first.cut_azimuth_cdeg);
+  if (step0 > 3 * firing_step && firing_step > 0) {
+    const std::uint32_t unique_firings = std::max<std::uint32_t>(packet.unique_firings, 1U);
+    const std::uint32_t gap = step0 - firing_step;
+    const std::uint32_t inside = in_fov_cdeg((first.cut_azimuth_cdeg + kTurn - gap) % kTurn, gap);
+    const std::uint32_t per_packet = firing_step * unique_firings;
+    const std::uint32_t missing = (inside + per_packet / 4) / per_packet;
+    if (missing > 0) {
+      scan.missing_packets += missing;
+      scan.flags |= kScanMissingPackets;
+      stats_.missing_packets += missing;
+    }
+  }
+  scan.azimuth_travel_cdeg += travel;
+  // Firing times increase through the packet: only the last one can extend the scan.
+  const core::Time last_time =
+      packet_stamp + core::Duration{static_cast<std::int64_t>(last.time_offset_ns)};
+  const std::int64_t since_start = (last_time - scan.stamp_start).count();
+  if (since_start > 0 && static_cast<std::uint64_t>(since_start) > scan_duration_ns_) {
+    scan_duration_ns_ = static_cast<std::uint64_t>(since_start);
+    scan.stamp_end = last_time;
+    scan.end_azimuth_cdeg = last.azimuth_cdeg;
+  }
+  ++scan.packet_count;
+  current_packet_counted_ = true;
+  prev_cut_az_ = last.cut_azimuth_cdeg;
+  prev_firing_us_ = wrap_hour(std::uint64_t{packet.device_time_us} + last.time_offset_ns / 1000U);
+  // The points, straight into the scan with the same time base as add_packet().
+  const std::int64_t base_ns = (packet_stamp - scan.stamp_start).count();
+  const auto base = static_cast<std::uint32_t>(
+      std::clamp<std::int64_t>(base_ns, -(std::int64_t{1} << 31), 0xFFE0'0000LL));
+  const std::size_t n = decoder.decode_points(payload, packet, scan.free_begin(), base);
+  scan.commit(n);
+  return n;
+}
+
 void ScanAssembler::flush() noexcept {
   close(false);
   have_prev_ = false;

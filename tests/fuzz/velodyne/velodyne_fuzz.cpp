@@ -3,9 +3,12 @@
 // scan assembler. The input is used whole (any size: the decoder must return
 // a status) and as a stream of 1206-byte packets, so that sequences of
 // packets reach the assembler's cut/gap/missing-packet logic. Invariants are
-// checked with __builtin_trap (a crash for libFuzzer).
+// checked with __builtin_trap (a crash for libFuzzer). The ros stream also
+// goes through the product path (decode_header + add_payload, decoding
+// straight into the scan): its published scans must equal add_packet()'s.
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <span>
 
 #include "stage/velodyne/decoder.hpp"
@@ -32,11 +35,33 @@ class CheckingSink final : public ScanSink {
     if (s.azimuth_travel_cdeg > kAzimuthUnitsPerTurn) __builtin_trap();  // never more than a turn
     for (const Point& p : s.points()) {
       if (p.azimuth_cdeg >= kAzimuthUnitsPerTurn || p.ring >= kLasers) __builtin_trap();
+      std::uint32_t words[3] = {};
+      std::memcpy(words, &p, sizeof(words));  // x y z
+      mix(words[0]);
+      mix(words[1]);
+      mix(words[2]);
+      mix(p.time_offset_ns);
+      mix(p.azimuth_cdeg | (std::uint32_t{p.intensity} << 16) | (std::uint32_t{p.ring} << 24));
     }
+    mix(static_cast<std::uint32_t>(s.size()));
+    mix(s.flags);
+    mix(s.packet_count);
+    mix(s.missing_packets);
+    mix(s.dropped_points);
+    mix(s.azimuth_travel_cdeg);
+    mix(static_cast<std::uint32_t>(s.stamp_start.time_since_epoch().count()));
+    mix(static_cast<std::uint32_t>(s.stamp_end.time_since_epoch().count()));
   }
+  /// FNV-1a over everything published.
+  std::uint64_t digest = 1469598103934665603ULL;
   void release(Scan&) noexcept override {}
 
  private:
+  void mix(std::uint32_t v) noexcept {
+    for (int i = 0; i < 4; ++i) {
+      digest = (digest ^ ((v >> (8 * i)) & 0xFFU)) * 1099511628211ULL;
+    }
+  }
   Scan a_;
   Scan b_;
   bool use_a_ = true;
@@ -85,7 +110,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   CheckingSink ros_sink(options.max_points_per_scan);
   CheckingSink vv_sink(options.max_points_per_scan);
+  CheckingSink in_place_sink(options.max_points_per_scan);
   ScanAssembler ros_asm(options, ros_sink, CutRule::kCrossing);
+  ScanAssembler in_place_asm(options, in_place_sink, CutRule::kCrossing);
+  static PacketPoints header;
   ScanAssembler vv_asm(options, vv_sink, CutRule::kAzimuthDecrease);
   DeviceTimeMapper mapper;
   std::int64_t host_ns = 1'000'000'000;
@@ -95,7 +123,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const auto rx = stage::core::time_from_ns(host_ns);
     if (ros_decoder.decode(pkt, points) == DecodeStatus::kOk) {
       check_packet(points);
-      ros_asm.add_packet(points, mapper.update(points.device_time_us, rx));
+      const stage::core::Time stamp = mapper.update(points.device_time_us, rx);
+      ros_asm.add_packet(points, stamp);
+      if (ros_decoder.decode_header(pkt, header) != DecodeStatus::kOk) __builtin_trap();
+      if (in_place_asm.add_payload(ros_decoder, pkt, header, stamp) != points.point_count) __builtin_trap();
+    } else if (ros_decoder.decode_header(pkt, header) == DecodeStatus::kOk) {
+      __builtin_trap();  // the two stages accept exactly what decode() accepts
     }
     if (vv_decoder.decode(pkt, points) == DecodeStatus::kOk) {
       check_packet(points);
@@ -111,5 +144,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   ros_asm.flush();
   vv_asm.flush();
+  in_place_asm.flush();
+  if (in_place_sink.digest != ros_sink.digest) __builtin_trap();
   return 0;
 }

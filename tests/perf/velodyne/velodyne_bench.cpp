@@ -7,7 +7,11 @@
 //   build/release/bench/velodyne_bench --benchmark_format=json
 // Fixed-work mode for instruction counts (valgrind --tool=callgrind): runs
 // `passes` passes over the capture of one path and exits:
-//   velodyne_bench --fixed-passes=N --path=decode_assemble|decode|baseline [--convention=veloview]
+//   velodyne_bench --fixed-passes=N --path=decode_assemble|decode_copy_assemble|decode|baseline
+//                  [--convention=veloview]
+// decode_assemble is the product path (LidarRx: Decoder::decode_header,
+// DeviceTimeMapper::update, ScanAssembler::add_payload); decode_copy_assemble
+// (BM_DecodeAssemble/*_copy) is decode() into PacketPoints + add_packet().
 #include <benchmark/benchmark.h>
 
 #include <array>
@@ -16,6 +20,7 @@
 #include <cstdio>
 #include <cstring>
 #include <numbers>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -96,7 +101,29 @@ void BM_Decode(benchmark::State& state, Convention convention) {
   report(state, packets, n_points, allocations_now() - a0);
 }
 
-void BM_DecodeAssemble(benchmark::State& state, Convention convention) {
+/// One data packet through the product path (LidarRx): header, time
+/// mapping, points decoded by the assembler (straight into the scan when the
+/// packet stays in it). Returns the decoded points.
+std::size_t product_path(const Decoder& decoder, ScanAssembler& assembler, DeviceTimeMapper& mapper,
+                         PacketPoints& points, std::span<const std::uint8_t> payload,
+                         stage::core::Time rx) noexcept {
+  if (decoder.decode_header(payload, points) != DecodeStatus::kOk) return 0;
+  return assembler.add_payload(decoder, payload, points, mapper.update(points.device_time_us, rx));
+}
+
+/// decode() into PacketPoints, then add_packet() (copies the points).
+std::size_t copy_path(const Decoder& decoder, ScanAssembler& assembler, DeviceTimeMapper& mapper,
+                      PacketPoints& points, std::span<const std::uint8_t> payload,
+                      stage::core::Time rx) noexcept {
+  if (decoder.decode(payload, points) != DecodeStatus::kOk) return 0;
+  assembler.add_packet(points, mapper.update(points.device_time_us, rx));
+  return points.point_count;
+}
+
+using PathFn = std::size_t (*)(const Decoder&, ScanAssembler&, DeviceTimeMapper&, PacketPoints&,
+                               std::span<const std::uint8_t>, stage::core::Time) noexcept;
+
+void BM_DecodeAssemble(benchmark::State& state, Convention convention, PathFn path) {
   const Capture& cap = capture();
   DriverConfig cfg;
   cfg.decoder.convention = convention;
@@ -111,19 +138,14 @@ void BM_DecodeAssemble(benchmark::State& state, Convention convention) {
   std::uint64_t n_points = 0;
   // Warm-up pass outside the timing (first-touch of the scan buffers).
   for (std::size_t i = 0; i < cap.count(); ++i) {
-    if (decoder.decode(cap.packet(i), points) == DecodeStatus::kOk) {
-      assembler.add_packet(points, mapper.update(points.device_time_us, cap.rx[i]));
-    }
+    (void)path(decoder, assembler, mapper, points, cap.packet(i), cap.rx[i]);
     PooledScanSink<4>::Handle h;
     while (queue.pop(h)) (void)pool.release(h);
   }
   const std::uint64_t a0 = allocations_now();
   for (auto _ : state) {
     for (std::size_t i = 0; i < cap.count(); ++i) {
-      if (decoder.decode(cap.packet(i), points) == DecodeStatus::kOk) {
-        n_points += points.point_count;
-        assembler.add_packet(points, mapper.update(points.device_time_us, cap.rx[i]));
-      }
+      n_points += path(decoder, assembler, mapper, points, cap.packet(i), cap.rx[i]);
       PooledScanSink<4>::Handle h;
       while (queue.pop(h)) (void)pool.release(h);
     }
@@ -131,6 +153,8 @@ void BM_DecodeAssemble(benchmark::State& state, Convention convention) {
   }
   report(state, packets, n_points, allocations_now() - a0);
   state.counters["scans"] = benchmark::Counter(static_cast<double>(assembler.stats().scans_published));
+  state.counters["in_place"] = benchmark::Counter(
+      static_cast<double>(assembler.packets_in_place()) / static_cast<double>(assembler.stats().packets));
 }
 
 /// The baseline: per block one table lookup of the block azimuth,
@@ -200,8 +224,10 @@ void BM_BaselineScalarDecode(benchmark::State& state) {
 
 BENCHMARK_CAPTURE(BM_Decode, ros, Convention::kRos);
 BENCHMARK_CAPTURE(BM_Decode, veloview, Convention::kVeloView);
-BENCHMARK_CAPTURE(BM_DecodeAssemble, ros, Convention::kRos);
-BENCHMARK_CAPTURE(BM_DecodeAssemble, veloview, Convention::kVeloView);
+BENCHMARK_CAPTURE(BM_DecodeAssemble, ros, Convention::kRos, &product_path);
+BENCHMARK_CAPTURE(BM_DecodeAssemble, veloview, Convention::kVeloView, &product_path);
+BENCHMARK_CAPTURE(BM_DecodeAssemble, ros_copy, Convention::kRos, &copy_path);
+BENCHMARK_CAPTURE(BM_DecodeAssemble, veloview_copy, Convention::kVeloView, &copy_path);
 BENCHMARK(BM_BaselineScalarDecode);
 
 /// Fixed-work mode: `passes` passes of one path over the capture, no timing;
@@ -220,7 +246,7 @@ int run_fixed(long passes, std::string_view path, Convention convention) {
       }
       packets += cap.count();
     }
-  } else if (path == "decode" || path == "decode_assemble") {
+  } else if (path == "decode" || path == "decode_assemble" || path == "decode_copy_assemble") {
     DriverConfig cfg;
     cfg.decoder.convention = convention;
     const Decoder decoder(cfg.decoder);
@@ -230,12 +256,15 @@ int run_fixed(long passes, std::string_view path, Convention convention) {
     ScanAssembler assembler(cfg.scan, sink, cut_rule_for(convention));
     DeviceTimeMapper mapper(cfg.time);
     PacketPoints points;
-    const bool assemble = path == "decode_assemble";
     for (long k = 0; k < passes; ++k) {
       for (std::size_t i = 0; i < cap.count(); ++i) {
-        if (decoder.decode(cap.packet(i), points) != DecodeStatus::kOk) continue;
-        n_points += points.point_count;
-        if (assemble) assembler.add_packet(points, mapper.update(points.device_time_us, cap.rx[i]));
+        if (path == "decode_assemble") {
+          n_points += product_path(decoder, assembler, mapper, points, cap.packet(i), cap.rx[i]);
+        } else if (path == "decode_copy_assemble") {
+          n_points += copy_path(decoder, assembler, mapper, points, cap.packet(i), cap.rx[i]);
+        } else if (decoder.decode(cap.packet(i), points) == DecodeStatus::kOk) {
+          n_points += points.point_count;
+        }
         PooledScanSink<4>::Handle h;
         while (queue.pop(h)) (void)pool.release(h);
       }

@@ -4,7 +4,7 @@ if(NOT TARGET stage::velodyne)
 endif()
 stage_add_test(velodyne_test
   SOURCES decoder_test.cpp time_sync_test.cpp scan_assembler_test.cpp config_test.cpp
-          veloview_reference_test.cpp
+          veloview_reference_test.cpp in_place_assembly_test.cpp
   LIBS stage::velodyne
   LABELS unit)
 if(TARGET stage::alloc_guard)

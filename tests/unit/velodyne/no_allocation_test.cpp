@@ -16,7 +16,10 @@ namespace {
 TEST(NoAllocation, DecodeMapAndAssembleTheWholeCaptureAllocateNothing) {
   const auto capture = testing::load_capture(testing::veloview_capture_path());
   ASSERT_GT(capture.size(), 2000U);
+  // in_place: the lidar_rx path (decode_header + add_payload); else decode() + add_packet().
+  for (const bool in_place : {true, false}) {
   for (Convention convention : {Convention::kRos, Convention::kVeloView}) {
+    SCOPED_TRACE(in_place ? "add_payload" : "add_packet");
     DriverConfig cfg;
     cfg.decoder.convention = convention;
     cfg.scan.publish_partial_scans = true;
@@ -36,7 +39,12 @@ TEST(NoAllocation, DecodeMapAndAssembleTheWholeCaptureAllocateNothing) {
         const core::Time rx{p.wall.time_since_epoch()};
         switch (classify_payload(p.payload.size())) {
           case PacketKind::kData:
-            if (decoder.decode(p.payload, points) == DecodeStatus::kOk) {
+            if (in_place) {
+              if (decoder.decode_header(p.payload, points) == DecodeStatus::kOk) {
+                (void)assembler.add_payload(decoder, p.payload, points,
+                                            mapper.update(points.device_time_us, rx, p.wall));
+              }
+            } else if (decoder.decode(p.payload, points) == DecodeStatus::kOk) {
               assembler.add_packet(points, mapper.update(points.device_time_us, rx, p.wall));
             }
             break;
@@ -66,6 +74,10 @@ TEST(NoAllocation, DecodeMapAndAssembleTheWholeCaptureAllocateNothing) {
     EXPECT_GE(scans, 50U);
     EXPECT_GT(total_points, 600'000U);
     EXPECT_EQ(sink.queue_full(), 0U);
+    if (in_place) {
+      EXPECT_GT(assembler.packets_in_place(), 0U);
+    }
+  }
   }
 }
 

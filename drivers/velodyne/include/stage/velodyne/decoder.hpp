@@ -25,6 +25,7 @@
 // 2.304 us per laser.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -42,20 +43,42 @@ class Decoder {
   explicit Decoder(const DecoderOptions& options)
       : Decoder(Calibration::from_options(options), options) {}
 
-  /// Decodes one 1206-byte data packet payload into `out` (overwritten).
+  /// Decodes one 1206-byte data packet payload into `out` (overwritten):
+  /// decode_header() then decode_points() into out.points with time base 0.
   /// Any status but kOk leaves out.point_count == 0. Real-time safe.
   DecodeStatus decode(std::span<const std::uint8_t> payload, PacketPoints& out) const noexcept;
+
+  /// Stage 1 of decode(): validates the payload and fills everything of `out`
+  /// but the points: header fields, block_azimuth_step_cdeg, block_step_cdeg,
+  /// cut_travel_cdeg, cut_azimuth_decreases and each firing's azimuth, cut
+  /// azimuth and time offset (first_point and point_count 0, out.point_count
+  /// 0). Real-time safe.
+  DecodeStatus decode_header(std::span<const std::uint8_t> payload, PacketPoints& out) const noexcept;
+
+  /// Stage 2: the points of a payload that decode_header() accepted into
+  /// `out`, written to dst[0..n) with time_offset_ns + time_base_ns (wrapping
+  /// 32-bit) [ns]; dst needs room for kMaxPointsPerPacket points (the records
+  /// dropped by the range gate are overwritten in place). Sets the firings'
+  /// first_point / point_count (indices into dst) and out.point_count = n.
+  /// Returns n (0 for a payload that is not 1206 bytes or an `out` that
+  /// decode_header() did not accept). Lets the scan assembler decode
+  /// straight into a scan buffer. Real-time safe.
+  std::size_t decode_points(std::span<const std::uint8_t> payload, PacketPoints& out, Point* dst,
+                            std::uint32_t time_base_ns) const noexcept;
 
   const Calibration& calibration() const noexcept { return calibration_; }
   const DecoderOptions& options() const noexcept { return options_; }
 
  private:
   template <Convention kConv>
-  void decode_points(const std::uint8_t* data, PacketPoints& out) const noexcept;
-  /// decode_points per convention (built for the baseline ISA and for AVX2
+  std::uint32_t decode_records(const std::uint8_t* data, PacketPoints& out, Point* dst,
+                               std::uint32_t time_base_ns) const noexcept;
+  /// decode_records per convention (built for the baseline ISA and for AVX2
   /// where the compiler supports function multiversioning).
-  void decode_points_ros(const std::uint8_t* data, PacketPoints& out) const noexcept;
-  void decode_points_veloview(const std::uint8_t* data, PacketPoints& out) const noexcept;
+  std::uint32_t decode_records_ros(const std::uint8_t* data, PacketPoints& out, Point* dst,
+                                   std::uint32_t time_base_ns) const noexcept;
+  std::uint32_t decode_records_veloview(const std::uint8_t* data, PacketPoints& out, Point* dst,
+                                        std::uint32_t time_base_ns) const noexcept;
 
   Calibration calibration_;
   DecoderOptions options_;
@@ -63,6 +86,11 @@ class Decoder {
   std::uint32_t max_range_raw_ = 0xFFFF;
   std::vector<double> cos_table_;     ///< cos of i * 0.01 deg, i in 0..35999
   std::vector<double> sin_table_;
+  /// The ros record pass's per-block values: (float cos, float sin) of the
+  /// table above (one cache line per block), and per interpolation step
+  /// (0..4095): step * pi / 18000 / 48 [rad per 2.304 us] and half its square.
+  std::vector<std::array<float, 2>> cos_sin_f_;
+  std::vector<std::array<float, 2>> step_f_;
   /// Per record of a block (laser = record % 16), for the vectorised loop:
   /// o*sin(w), o*cos(w) [m], cos(w), sin(w) per raw distance unit and the ring.
   struct PerRecord {
@@ -75,6 +103,9 @@ class Decoder {
     alignas(16) std::array<std::uint32_t, kRecordsPerBlock> ring_bits{};  ///< ring << 24
   };
   PerRecord per_record_{};
+  /// The AVX2 clone runs (x86-64 multiversioned builds): byte shuffles are
+  /// single instructions there.
+  [[maybe_unused]] bool byte_shuffle_ = false;
 };
 
 /// Parses a 512-byte position packet payload. A zero/absent NMEA sentence is

@@ -121,6 +121,15 @@ struct PacketPoints {
   /// Median azimuth step between consecutive firing-time blocks (110.592 us
   /// apart: block to block in single return, pair to pair in dual) [0.01 deg].
   std::uint16_t block_azimuth_step_cdeg = 0;
+  /// Azimuth step each block's lasers are interpolated over (decoder.hpp;
+  /// <= 4095) [0.01 deg].
+  std::array<std::uint16_t, kBlocksPerPacket> block_step_cdeg{};
+  /// Sum of the forward steps between consecutive firings' cut azimuths,
+  /// first firing to last (36000 read as 0) [0.01 deg], and whether a raw cut
+  /// azimuth is below the one before it: ScanAssembler::add_payload's
+  /// once-per-packet test.
+  std::uint32_t cut_travel_cdeg = 0;
+  bool cut_azimuth_decreases = false;
 };
 
 /// PPS status byte of the position packet.

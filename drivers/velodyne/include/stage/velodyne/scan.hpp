@@ -72,6 +72,18 @@ struct Scan {
     return n;
   }
 
+  /// Free storage after the last point, free_points() long, for writing
+  /// points in place (the decoder's destination); commit() adds them.
+  /// Real-time safe.
+  Point* free_begin() noexcept { return points_.get() + point_count_; }
+  std::size_t free_points() const noexcept { return capacity_ - point_count_; }
+  /// Adds the `count` points written at free_begin() (at most free_points()).
+  /// Real-time safe.
+  void commit(std::size_t count) noexcept {
+    const std::size_t room = capacity_ - point_count_;
+    point_count_ += count < room ? count : room;
+  }
+
   std::span<const Point> points() const noexcept { return {points_.get(), point_count_}; }
   std::span<Point> points() noexcept { return {points_.get(), point_count_}; }
   std::size_t size() const noexcept { return point_count_; }

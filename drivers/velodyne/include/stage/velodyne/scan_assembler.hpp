@@ -32,16 +32,25 @@
 //  6. Points past the scan capacity are dropped (kScanTruncated, counted).
 // Time: Scan::stamp_start is the host time of its first firing; a point's
 // host time is stamp_start + Point::time_offset_ns.
-// add_packet() and flush() are noexcept and allocate nothing: real-time safe.
+// Two entry points with identical results: add_packet() takes a decoded
+// packet and copies its points; add_payload() (the product path) takes the
+// payload after Decoder::decode_header() and, when no firing of the packet
+// can close or open a scan (checked once per packet), decodes the points
+// straight into the scan buffer with no per-firing work; other packets (a
+// cut, a gap, dual return, a nearly full scan) take the add_packet() path.
+// add_packet(), add_payload() and flush() are noexcept and allocate nothing:
+// real-time safe.
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
+#include <span>
 
 #include "stage/core/pool.hpp"
 #include "stage/core/spsc_queue.hpp"
 #include "stage/core/time.hpp"
 #include "stage/velodyne/config.hpp"
+#include "stage/velodyne/decoder.hpp"
 #include "stage/velodyne/packet.hpp"
 #include "stage/velodyne/scan.hpp"
 
@@ -77,6 +86,9 @@ struct AssemblerStats {
   std::uint64_t missing_packets = 0;
   std::uint64_t time_gaps = 0;
   std::uint64_t backward_steps = 0;
+  /// add_payload() calls with a payload / packet decode_header() had not
+  /// accepted (ignored).
+  std::uint64_t bad_payloads = 0;
 };
 
 class ScanAssembler {
@@ -88,14 +100,30 @@ class ScanAssembler {
   /// Adds one decoded packet stamped `packet_stamp` (host time of the packet
   /// timestamp, from DeviceTimeMapper). Real-time safe.
   void add_packet(const PacketPoints& packet, core::Time packet_stamp) noexcept;
+  /// Decodes and adds one data packet: `packet` holds what
+  /// decoder.decode_header(payload, packet) filled (status kOk). Same result
+  /// as decoder.decode_points(payload, packet, packet.points.data(), 0)
+  /// followed by add_packet(packet, packet_stamp), without the copy when the
+  /// packet stays inside the scan being filled (packet.points is then not
+  /// written). Returns the packet's decoded point count. A payload that is
+  /// not 1206 bytes or a packet decode_header() refused is ignored and
+  /// counted (stats().bad_payloads). Real-time safe.
+  std::size_t add_payload(const Decoder& decoder, std::span<const std::uint8_t> payload,
+                          PacketPoints& packet, core::Time packet_stamp) noexcept;
   /// Closes the scan in progress (end of stream); it is partial. Real-time safe.
   void flush() noexcept;
 
   const AssemblerStats& stats() const noexcept { return stats_; }
+  /// Packets add_payload() decoded straight into a scan buffer (diagnostics).
+  std::uint64_t packets_in_place() const noexcept { return packets_in_place_; }
   /// Points in the scan being filled (0 when none).
   std::size_t pending_points() const noexcept { return current_ ? current_->size() : 0; }
 
  private:
+  /// add_payload()'s per-packet test: true when the packet neither closes
+  /// nor opens a scan and fits in the current one; `travel` gets the forward
+  /// azimuth its firings cover from the previous firing [0.01 deg].
+  bool stays_in_scan(const PacketPoints& packet, std::uint32_t& travel) const noexcept;
   void close(bool at_cut) noexcept;
   void open(const PacketPoints& packet, const Firing& firing, core::Time firing_time,
             bool at_cut) noexcept;
@@ -121,6 +149,7 @@ class ScanAssembler {
   std::uint32_t prev_firing_us_ = 0;  ///< device time of the previous firing (us past the hour)
   std::uint64_t scan_duration_ns_ = 0;
   AssemblerStats stats_{};
+  std::uint64_t packets_in_place_ = 0;
 };
 
 /// A ScanSink over a core::Pool<Scan> and a reject-newest SpscQueue of
