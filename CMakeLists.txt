@@ -36,6 +36,8 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD IMPORTED_TARGET libsystemd)
 pkg_check_modules(PCAP REQUIRED IMPORTED_TARGET libpcap)
 find_package(octomap QUIET)
+find_package(OpenCV QUIET COMPONENTS core imgproc imgcodecs)   # sim report (later: traversability)
+find_package(nlohmann_json 3 QUIET)                            # sim report, stage_sim, run statistics
 
 set(STAGE_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH
     "Real sensor captures and maps used by tests and benchmarks")

@@ -16,6 +16,8 @@ PACKAGES=(
   zlib1g-dev                          # checkpoint CRC32
   libassimp-dev                       # simulator: mesh worlds (STL/OBJ/PLY)
   libpcap-dev                         # pcap read/write
+  libopencv-dev                       # simulator run report: map_topdown.png, explored_volume.png (core, imgproc, imgcodecs)
+  nlohmann-json3-dev                  # simulator run report: report.json
   libsystemd-dev                      # sd_notify (headers; the app speaks the protocol itself)
   python3-canmatrix can-utils         # DBC check in tests with a standard CAN tool; candump/cansend
   # tests and benchmarks

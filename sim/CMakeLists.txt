@@ -18,7 +18,9 @@ set(STAGE_SIM_SOURCES
   src/generator.cpp
   src/scene.cpp
   src/lidar_sim.cpp
-  src/robot.cpp)
+  src/depth_sim.cpp
+  src/robot.cpp
+  src/base_firmware_sim.cpp)
 if(assimp_FOUND)
   list(APPEND STAGE_SIM_SOURCES src/mesh_import.cpp)
 else()
@@ -34,7 +36,7 @@ else()
   target_include_directories(stage_sim_lib SYSTEM PUBLIC ${OCTOMAP_INCLUDE_DIRS})
   target_link_libraries(stage_sim_lib PUBLIC ${OCTOMAP_LIBRARIES})
 endif()
-target_link_libraries(stage_sim_lib PUBLIC stage::core stage::velodyne Eigen3::Eigen
+target_link_libraries(stage_sim_lib PUBLIC stage::core stage::fw stage::velodyne stage::depth Eigen3::Eigen
                       PRIVATE stage::options)
 if(assimp_FOUND)
   target_compile_definitions(stage_sim_lib PUBLIC STAGE_SIM_HAVE_ASSIMP=1)
@@ -44,4 +46,25 @@ if(assimp_FOUND)
     target_include_directories(stage_sim_lib SYSTEM PRIVATE ${ASSIMP_INCLUDE_DIRS})
     target_link_libraries(stage_sim_lib PRIVATE ${ASSIMP_LIBRARIES})
   endif()
+endif()
+
+# stage_sim_report: the run report of stage_sim (report.json, map_topdown.png,
+# explored_volume.png) and the coverage of the reachable free volume
+# (docs/sim_report.md). Needs OpenCV (libopencv-dev: core, imgproc,
+# imgcodecs), nlohmann_json (nlohmann-json3-dev) and the world model.
+# OpenCV and nlohmann_json are found by the top-level CMakeLists.txt.
+if(NOT OpenCV_FOUND)
+  message(STATUS "stage_sim_report: OpenCV not found (apt install libopencv-dev); report skipped")
+elseif(NOT nlohmann_json_FOUND)
+  message(STATUS "stage_sim_report: nlohmann_json not found (apt install nlohmann-json3-dev); report skipped")
+elseif(NOT TARGET stage::map)
+  message(STATUS "stage_sim_report: stage::map missing; report skipped")
+else()
+  add_library(stage_sim_report src/report.cpp src/coverage.cpp)
+  add_library(stage::sim_report ALIAS stage_sim_report)
+  target_include_directories(stage_sim_report PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_include_directories(stage_sim_report SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+  target_link_libraries(stage_sim_report
+    PUBLIC stage::sim stage::map nlohmann_json::nlohmann_json
+    PRIVATE opencv_core opencv_imgproc opencv_imgcodecs stage::options)
 endif()

@@ -22,6 +22,22 @@ void read_config(core::config::Node& node, SceneOptions& out) {
     e.get_s("at_s", spec.at, {0.0, 1e6});
     e.get("when_hidden", spec.when_hidden);
     e.get("hidden_distance_m", spec.hidden_distance_m, {0.0, std::nullopt});
+    e.get("after_robot_in", spec.after_robot_in);
+    if (e.has("after_robot_in_min_m") || e.has("after_robot_in_max_m")) {
+      std::vector<double> alo;
+      std::vector<double> ahi;
+      e.require("after_robot_in_min_m");
+      e.require("after_robot_in_max_m");
+      e.get("after_robot_in_min_m", alo, 3);
+      e.get("after_robot_in_max_m", ahi, 3);
+      if (alo.size() == 3 && ahi.size() == 3) {
+        spec.after_robot_in_box = Box{Eigen::Vector3d(alo[0], alo[1], alo[2]),
+                                      Eigen::Vector3d(ahi[0], ahi[1], ahi[2])};
+      }
+      if (!spec.after_robot_in.empty()) {
+        e.error("after_robot_in", "give a region name or a box, not both");
+      }
+    }
     if (e.has("reopen_at_s")) {
       core::Duration d{};
       e.get_s("reopen_at_s", d, {0.0, 1e6});
@@ -60,6 +76,20 @@ SceneTimeline::SceneTimeline(std::vector<SceneEventSpec> events, const WorldMeta
       throw std::invalid_argument("scene event '" + e.name + "': reopen_at before at");
     }
     boxes_.push_back(box);
+    std::optional<Box> arm = e.after_robot_in_box;
+    if (!e.after_robot_in.empty()) {
+      for (const auto& r : meta.regions) {
+        if (r.name == e.after_robot_in) arm = r.box;
+      }
+      if (!arm) {
+        throw std::invalid_argument("scene event '" + e.name + "': after_robot_in: no region '" +
+                                    e.after_robot_in + "' in the world");
+      }
+    }
+    if (arm && (arm->max_m.array() < arm->min_m.array()).any()) {
+      throw std::invalid_argument("scene event '" + e.name + "': after_robot_in box max below min");
+    }
+    arm_boxes_.push_back(arm);
   }
   state_.resize(events_.size());
   fired_.reserve(2 * events_.size());
@@ -72,7 +102,10 @@ std::size_t SceneTimeline::update(core::Time now, const Eigen::Vector3d& robot_p
   for (std::size_t i = 0; i < events_.size(); ++i) {
     const SceneEventSpec& e = events_[i];
     State& s = state_[i];
-    if (!s.applied && t >= e.at) {
+    if (!s.armed && (!arm_boxes_[i] || arm_boxes_[i]->contains(robot_position_m))) {
+      s.armed = true;
+    }
+    if (!s.applied && s.armed && t >= e.at) {
       bool go = true;
       if (e.when_hidden) {
         const Eigen::Vector3d c = boxes_[i].centre();

@@ -366,9 +366,17 @@ Box World::effective_bounds() const { return meta_.has_bounds ? meta_.bounds : o
 
 double World::reachable_free_volume_m3(const Eigen::Vector3d& start, const Box& bounds,
                                        Eigen::Vector3d* used_start) const {
+  return static_cast<double>(reachable_volume_cells(start, bounds, used_start).size()) *
+         kVolumeCellM * kVolumeCellM * kVolumeCellM;
+}
+
+std::vector<Eigen::Vector3i> World::reachable_volume_cells(const Eigen::Vector3d& start,
+                                                           const Box& bounds,
+                                                           Eigen::Vector3d* used_start) const {
+  std::vector<Eigen::Vector3i> reached_cells;
   // 1. Occupancy of the fine voxels inside the bounds, as a dense bitset.
   const Eigen::Vector3d extent = bounds.max_m - bounds.min_m;
-  if ((extent.array() <= 0.0).any()) return 0.0;
+  if ((extent.array() <= 0.0).any()) return reached_cells;
   octomap::OcTreeKey k_lo;
   octomap::OcTreeKey k_hi;
   if (!tree_->coordToKeyChecked(to_point(bounds.min_m), k_lo) ||
@@ -424,7 +432,7 @@ double World::reachable_free_volume_m3(const Eigen::Vector3d& start, const Box& 
       break;
     }
   }
-  if (s[0] < 0) return 0.0;
+  if (s[0] < 0) return reached_cells;
   const octomap::OcTreeKey start_key(static_cast<octomap::key_type>(s[0] + k_lo[0]),
                                      static_cast<octomap::key_type>(s[1] + k_lo[1]),
                                      static_cast<octomap::key_type>(s[2] + k_lo[2]));
@@ -438,7 +446,6 @@ double World::reachable_free_volume_m3(const Eigen::Vector3d& start, const Box& 
   const auto cy = static_cast<std::int64_t>(std::ceil(extent.y() / kVolumeCellM)) + 1;
   const auto cz = static_cast<std::int64_t>(std::ceil(extent.z() / kVolumeCellM)) + 1;
   std::vector<bool> cell(static_cast<std::size_t>(cx * cy * cz), false);
-  std::size_t cells = 0;
   const octomap::point3d origin = tree_->keyToCoord(k_lo);
   const Eigen::Vector3d o(origin.x(), origin.y(), origin.z());
   std::vector<std::size_t> queue;
@@ -461,7 +468,7 @@ double World::reachable_free_volume_m3(const Eigen::Vector3d& start, const Box& 
     const auto cid = static_cast<std::size_t>((ck * cy + cj) * cx + ci);
     if (!cell[cid]) {
       cell[cid] = true;
-      ++cells;
+      reached_cells.emplace_back(static_cast<int>(ci), static_cast<int>(cj), static_cast<int>(ck));
     }
     const std::int64_t nb[6][3] = {{i - 1, j, k}, {i + 1, j, k}, {i, j - 1, k},
                                    {i, j + 1, k}, {i, j, k - 1}, {i, j, k + 1}};
@@ -473,7 +480,7 @@ double World::reachable_free_volume_m3(const Eigen::Vector3d& start, const Box& 
       queue.push_back(nid);
     }
   }
-  return static_cast<double>(cells) * kVolumeCellM * kVolumeCellM * kVolumeCellM;
+  return reached_cells;
 }
 
 WorldInfo World::info() const {

@@ -126,5 +126,41 @@ TEST(SceneTimeline, ReadsEventsFromYaml) {
                core::config::ConfigError);
 }
 
+TEST(SceneTimeline, AfterRobotInArmsOnlyOnceTheRobotWasInsideThenFiresWhenFar) {
+  // corridor_door: the door closes behind the robot once it has entered the
+  // room and walked away from the doorway, whatever its speed.
+  auto g = corridor();
+  World& w = g.world;
+  const Box door = door_of(w).box;
+  SceneEventSpec close;
+  close.name = "close_behind";
+  close.region = "door";
+  close.after_robot_in = "room";
+  close.when_hidden = true;
+  close.hidden_distance_m = 3.0;
+  SceneTimeline timeline({close}, w.meta(), Time{});
+  const Eigen::Vector3d far_in_corridor = door.centre() - Eigen::Vector3d(8.0, 0, 0);
+  const Eigen::Vector3d in_room_near = door.centre() + Eigen::Vector3d(1.0, 0, 0);
+  const Eigen::Vector3d in_room_far = door.centre() + Eigen::Vector3d(4.0, 0, 0);
+  // Far from the door but never in the room: not armed.
+  EXPECT_EQ(timeline.update(at_s(1.0), far_in_corridor, w), 0U);
+  // In the room but near the door: armed, not fired.
+  EXPECT_EQ(timeline.update(at_s(2.0), in_room_near, w), 0U);
+  EXPECT_FALSE(timeline.active(0));
+  // Deeper in the room: fires.
+  EXPECT_EQ(timeline.update(at_s(3.0), in_room_far, w), 1U);
+  EXPECT_TRUE(timeline.active(0));
+  EXPECT_TRUE(w.is_occupied(door.centre()));
+}
+
+TEST(SceneTimeline, AfterRobotInRejectsAnUnknownRegion) {
+  auto g = corridor();
+  SceneEventSpec e;
+  e.name = "bad";
+  e.region = "door";
+  e.after_robot_in = "no_such_room";
+  EXPECT_THROW(SceneTimeline({e}, g.world.meta(), Time{}), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace stage::sim

@@ -37,6 +37,12 @@ struct SceneEventSpec {
   /// the box centre is blocked, or the robot is farther than hidden_distance_m.
   bool when_hidden = false;
   double hidden_distance_m = std::numeric_limits<double>::infinity();
+  /// Also require the robot to have been inside this place first (sticky:
+  /// once entered, the condition holds), e.g. "the room" so that a door
+  /// closes behind the robot whatever its speed: a region name from the world
+  /// sidecar, or an explicit box. Empty name and no box = no such condition.
+  std::string after_robot_in;
+  std::optional<Box> after_robot_in_box{};
   /// Re-open (restore the voxels this event filled) at this time; none = never.
   std::optional<core::Duration> reopen_at{};
 };
@@ -46,7 +52,8 @@ struct SceneOptions {
 };
 
 /// events: [{name, action: close_region|rockfall, region, min_m, max_m, at_s,
-/// when_hidden, hidden_distance_m, reopen_at_s}]
+/// when_hidden, hidden_distance_m, after_robot_in (region name),
+/// after_robot_in_min_m / after_robot_in_max_m (a box), reopen_at_s}]
 void read_config(core::config::Node& node, SceneOptions& out);
 
 /// A fired edit, as recorded.
@@ -78,10 +85,12 @@ class SceneTimeline {
   struct State {
     bool applied = false;
     bool reopened = false;
+    bool armed = false;  ///< the after_robot_in condition has held once
     std::vector<octomap::OcTreeKey> filled;  ///< voxels this event turned solid
   };
   std::vector<SceneEventSpec> events_;
   std::vector<Box> boxes_;
+  std::vector<std::optional<Box>> arm_boxes_;  ///< after_robot_in, resolved
   std::vector<State> state_;
   std::vector<FiredEvent> fired_;
   core::Time start_{};

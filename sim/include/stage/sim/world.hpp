@@ -147,6 +147,15 @@ class World {
   /// started from.
   double reachable_free_volume_m3(const Eigen::Vector3d& start, const Box& bounds,
                                   Eigen::Vector3d* used_start = nullptr) const;
+  /// The kVolumeCellM cells behind reachable_free_volume_m3 (same fill, same
+  /// arguments; its volume is size() * kVolumeCellM^3): the indices (i, j, k)
+  /// of the cells holding at least one reached voxel centre, in fill order.
+  /// Cell (i, j, k) spans bounds.min_m + kVolumeCellM * [i, i + 1) x [j, j + 1)
+  /// x [k, k + 1); the grid has ceil(extent / kVolumeCellM) + 1 cells per axis
+  /// and voxel centres just outside it are clamped into its edge cells.
+  /// Used by the run reports' coverage (sim/coverage.hpp). Not real-time safe.
+  std::vector<Eigen::Vector3i> reachable_volume_cells(const Eigen::Vector3d& start, const Box& bounds,
+                                                      Eigen::Vector3d* used_start = nullptr) const;
   /// Size, bounds, resolution and reachable volume (from the start pose, or
   /// from the bounds' centre without one).
   WorldInfo info() const;

@@ -1,0 +1,195 @@
+// Run report of stage_sim (issue "Simulator and HIL harness", part 6: the
+// report directory): report.json (plain structs filled by the simulator,
+// written atomically), map_topdown.png (ground truth, explored map, global
+// graph, trajectory, frontiers, removed edges) and explored_volume.png
+// (explored volume against time). Keys, units and the pictures' legend:
+// docs/sim_report.md.
+//
+// Nothing here is real-time safe: file I/O, allocation, image drawing. Call
+// it from the simulator's report path, never from a planner/controller loop.
+#pragma once
+
+#include <octomap/OcTree.h>
+
+#include <nlohmann/json.hpp>
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "stage/core/latency_histogram.hpp"
+#include "stage/sim/robot.hpp"
+#include "stage/sim/world.hpp"
+
+namespace stage::sim {
+
+/// One collision of the robot with the ground truth.
+struct CollisionEntry {
+  double t_s = 0.0;  ///< sim time [s]
+  double x = 0.0;    ///< robot position [m], world frame
+  double y = 0.0;
+  double z = 0.0;
+  std::string kind;  ///< e.g. "body", "step"
+};
+
+/// A scene-change event and the planner's reaction.
+struct EventEntry {
+  double t_s = 0.0;                  ///< when the change fired [s]
+  std::string name;                  ///< scenario event name, e.g. "close_door"
+  std::string action;                ///< e.g. "close", "open", "rockfall"
+  std::string detail;                ///< free text (region, condition)
+  std::optional<double> reaction_s;  ///< change -> planner reaction [s]; empty: no reaction seen
+};
+
+/// One row of the time series (about every 1 s of sim time).
+struct SeriesRow {
+  double t_s = 0.0;                 ///< sim time [s]
+  double explored_volume_m3 = 0.0;  ///< [m^3]
+  double coverage = 0.0;            ///< [0, 1]
+  double distance_m = 0.0;          ///< travelled so far [m]
+};
+
+struct RunReport {
+  std::string scenario;
+  std::string mode;           ///< "hil" or "lockstep"
+  std::string mission_state;  ///< final mission state
+  std::uint64_t seed = 0;
+  double sim_time_s = 0.0;           ///< [s]
+  double coverage = 0.0;             ///< [0, 1]
+  double explored_volume_m3 = 0.0;   ///< [m^3]
+  double reachable_volume_m3 = 0.0;  ///< [m^3]
+  double distance_m = 0.0;           ///< [m]
+  double planner_cpu_s = 0.0;        ///< planner thread CPU time [s]
+  struct Latency {
+    double p50 = 0.0;  ///< [ms]
+    double p99 = 0.0;  ///< [ms]
+    double max = 0.0;  ///< [ms]
+  } planner_latency_ms;
+  std::vector<CollisionEntry> collisions;
+  std::vector<EventEntry> events;
+  std::vector<SeriesRow> series;
+  /// Further top-level keys (counters, config echo): a JSON object merged
+  /// into the top level. A key that repeats a standard one is an error.
+  nlohmann::json extra = nlohmann::json::object();
+};
+
+/// A robot model's collision record as a report entry (kind "body", "step"
+/// or "drop"; t_s is the record's sim time in seconds).
+CollisionEntry to_collision_entry(const CollisionRecord& record);
+/// p50 / p99 / max [ms] of a latency histogram summary.
+RunReport::Latency to_latency_ms(const core::LatencyHistogram::Summary& summary);
+
+/// The report as JSON (the keys of docs/sim_report.md, plus "collision_count"
+/// and `extra`). Non-finite numbers become null. Throws std::invalid_argument
+/// when `extra` is not an object (or null) or repeats a standard key.
+nlohmann::json to_json(const RunReport& report);
+/// Parses to_json's output. Throws std::runtime_error naming the missing or
+/// mistyped key; null numbers read back as NaN; unknown keys go to `extra`.
+RunReport from_json(const nlohmann::json& j);
+
+/// Writes report.json atomically (a temporary file in the same directory,
+/// then rename). Throws std::runtime_error naming the path when it cannot be
+/// written, std::invalid_argument for a bad `extra` (see to_json).
+void write_report_json(const RunReport& report, const std::string& path);
+/// Reads a report written by write_report_json. Throws std::runtime_error
+/// naming the path (and the key) for a missing, malformed or mistyped file.
+RunReport read_report_json(const std::string& path);
+
+/// Inputs of the top-down map picture. Points are world-frame [m].
+struct TopDownInputs {
+  const World* truth = nullptr;               ///< ground truth (nullable: not drawn)
+  const octomap::OcTree* explored = nullptr;  ///< the planner's M_G (nullable)
+  std::vector<Eigen::Vector3d> trajectory;    ///< robot positions, in time order
+  std::vector<Eigen::Vector3d> route_waypoints;
+  std::vector<Eigen::Vector3d> frontiers;
+  std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> graph_edges;
+  std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> removed_edges;
+  std::vector<Eigen::Vector3d> collisions;
+  /// z slice [m] of the ground truth and the explored map that is drawn.
+  /// Default: a slice that follows the trajectory: at each place from
+  /// kSliceLowM to kSliceHighM above the z of the nearest trajectory point
+  /// (on kSliceCellM cells; legged: the walls above the local floor, never
+  /// the floor, also on ramps and in multi-level sites). Without a
+  /// trajectory: the same above the world's start pose, else the bounds'
+  /// centre +-0.5 m.
+  std::optional<std::pair<double, double>> z_range_m;
+  double px_per_m = 10.0;  ///< scale; lowered so that no image side exceeds kMaxImageSidePx
+};
+
+/// Largest side of the top-down picture [px].
+inline constexpr int kMaxImageSidePx = 4096;
+/// Default slice above the trajectory [m] and the cell size it follows on [m].
+inline constexpr double kSliceLowM = 0.25;
+inline constexpr double kSliceHighM = 1.25;
+inline constexpr double kSliceCellM = 2.0;
+
+/// Where the top-down picture puts the world: pixel (u, v) of a point (x, y)
+/// is u = map_x0_px + (x - min_x_m) * px_per_m, v = map_y0_px + (max_y_m - y)
+/// * px_per_m (x to the right, y up). The legend sits right of the map area.
+struct TopDownLayout {
+  double min_x_m = 0.0;
+  double max_x_m = 0.0;
+  double min_y_m = 0.0;
+  double max_y_m = 0.0;
+  double px_per_m = 10.0;  ///< after the size clamp
+  int map_x0_px = 0;
+  int map_y0_px = 0;
+  int map_width_px = 0;
+  int map_height_px = 0;
+  int width_px = 0;  ///< whole image
+  int height_px = 0;
+  double z_min_m = 0.0;  ///< the slice drawn (follows_trajectory: its envelope)
+  double z_max_m = 0.0;
+  bool follows_trajectory = false;  ///< the default slice relative to the trajectory
+  /// Pixel of a world point (x, y), rounded.
+  std::pair<int, int> to_pixel(double x_m, double y_m) const noexcept;
+};
+
+/// The layout write_map_topdown_png uses for these inputs.
+TopDownLayout topdown_layout(const TopDownInputs& in);
+
+/// Colours of the pictures (BGR, as OpenCV stores them).
+namespace colors {
+struct Bgr {
+  std::uint8_t b, g, r;
+};
+inline constexpr Bgr kBackground{255, 255, 255};       ///< unknown / not drawn
+inline constexpr Bgr kTruthWall{70, 70, 70};           ///< ground-truth occupied (dark grey)
+inline constexpr Bgr kExploredFree{250, 230, 200};     ///< explored free (light blue)
+inline constexpr Bgr kExploredOccupied{170, 110, 40};  ///< explored occupied (darker blue)
+inline constexpr Bgr kGraphEdge{80, 170, 80};          ///< global graph edges (green, 1 px)
+inline constexpr Bgr kRemovedEdge{0, 0, 230};          ///< removed edges (red, 2 px)
+inline constexpr Bgr kTrajectory{200, 0, 200};         ///< trajectory (magenta, 2 px)
+inline constexpr Bgr kWaypoint{0, 140, 255};           ///< route waypoints (orange circles)
+inline constexpr Bgr kFrontier{0, 200, 230};           ///< frontiers (yellow dots)
+inline constexpr Bgr kCollision{0, 0, 0};              ///< collisions (black crosses)
+inline constexpr Bgr kVolumeCurve{180, 80, 0};         ///< explored volume (blue)
+inline constexpr Bgr kCoverageCurve{0, 150, 0};        ///< covered reachable volume (green)
+inline constexpr Bgr kReachableLine{0, 0, 200};        ///< reachable volume (red, dashed)
+}  // namespace colors
+
+/// Draws and writes map_topdown.png (PNG via OpenCV, atomically). Ground
+/// truth occupied voxels in the z slice in dark grey, explored free space
+/// light blue, explored occupied darker blue, graph edges thin green,
+/// removed edges red, trajectory magenta polyline, route waypoints orange
+/// circles, frontiers yellow dots, collisions black crosses, a legend and a
+/// scale bar. Throws std::runtime_error naming the path when writing fails.
+void write_map_topdown_png(const TopDownInputs& in, const std::string& path);
+
+/// Size of explored_volume.png [px].
+inline constexpr int kVolumePlotWidthPx = 900;
+inline constexpr int kVolumePlotHeightPx = 540;
+
+/// Draws and writes explored_volume.png: explored volume [m^3] against sim
+/// time [s] with axes and tick labels, the covered reachable volume
+/// (coverage x reachable, right axis in % of the reachable volume), a dashed
+/// line at the reachable volume and the final coverage in the title. An
+/// empty series still gives a valid picture (axes, "no samples"). Throws
+/// std::runtime_error naming the path when writing fails.
+void write_explored_volume_png(const std::vector<SeriesRow>& series, const std::string& path,
+                               double reachable_volume_m3);
+
+}  // namespace stage::sim

@@ -1,0 +1,449 @@
+// Run report: report.json round trip with every required key typed right,
+// atomic writes and clear errors; map_topdown.png and explored_volume.png
+// written, readable, sized as laid out, with the drawn items at their
+// projected pixels; empty inputs still give valid pictures.
+#include <gtest/gtest.h>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <string>
+
+#include "stage/sim/report.hpp"
+#include "stage/sim/world.hpp"
+
+namespace stage::sim {
+namespace {
+
+std::string temp_path(const std::string& name) {
+  const std::filesystem::path dir =
+      std::filesystem::path(STAGE_BINARY_DIR) / "tests" / "sim_report_tmp";
+  std::filesystem::create_directories(dir);
+  return (dir / name).string();
+}
+
+RunReport sample_report() {
+  RunReport r;
+  r.scenario = "corridor_door";
+  r.mode = "lockstep";
+  r.mission_state = "completed";
+  r.seed = 18446744073709551615ULL;  // largest uint64 survives
+  r.sim_time_s = 612.5;
+  r.coverage = 0.8125;
+  r.explored_volume_m3 = 1234.625;
+  r.reachable_volume_m3 = 1400.0;
+  r.distance_m = 321.75;
+  r.planner_cpu_s = 45.5;
+  r.planner_latency_ms = {12.5, 48.25, 90.0};
+  r.collisions.push_back({101.5, 1.0, 2.0, 0.0, "body"});
+  r.collisions.push_back({230.0, -4.5, 7.25, 0.5, "step"});
+  r.events.push_back({300.0, "close_door", "close", "region door, out of sight", 2.5});
+  r.events.push_back({400.0, "rockfall", "add", "box at (3, 4, 0)", std::nullopt});
+  for (int i = 0; i <= 5; ++i) {
+    r.series.push_back({static_cast<double>(i), 10.0 * i, 0.1 * i, 2.0 * i});
+  }
+  r.extra = {{"counters", {{"lidar_packets", 1000}, {"dropped", 0}}},
+             {"config_file", "corridor_door.yaml"}};
+  return r;
+}
+
+std::size_t count_colour(const cv::Mat& img, colors::Bgr c) {
+  std::size_t n = 0;
+  for (int v = 0; v < img.rows; ++v) {
+    for (int u = 0; u < img.cols; ++u) {
+      const cv::Vec3b p = img.at<cv::Vec3b>(v, u);
+      if (p[0] == c.b && p[1] == c.g && p[2] == c.r) ++n;
+    }
+  }
+  return n;
+}
+
+bool has_colour(const cv::Mat& img, int u, int v, colors::Bgr c) {
+  const cv::Vec3b p = img.at<cv::Vec3b>(v, u);
+  return p[0] == c.b && p[1] == c.g && p[2] == c.r;
+}
+
+TEST(SimReport, JsonHasEveryRequiredKeyWithTheRightType) {
+  const std::string path = temp_path("report.json");
+  write_report_json(sample_report(), path);
+  std::ifstream in(path);
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_TRUE(j.at("scenario").is_string());
+  EXPECT_TRUE(j.at("mode").is_string());
+  EXPECT_TRUE(j.at("seed").is_number_unsigned());
+  EXPECT_TRUE(j.at("sim_time_s").is_number());
+  EXPECT_TRUE(j.at("mission_state").is_string());
+  ASSERT_TRUE(j.at("coverage").is_number());
+  EXPECT_GE(j.at("coverage").get<double>(), 0.0);
+  EXPECT_LE(j.at("coverage").get<double>(), 1.0);
+  EXPECT_TRUE(j.at("explored_volume_m3").is_number());
+  EXPECT_TRUE(j.at("reachable_volume_m3").is_number());
+  EXPECT_TRUE(j.at("distance_m").is_number());
+  ASSERT_TRUE(j.at("collisions").is_array());
+  ASSERT_EQ(j.at("collisions").size(), 2U);
+  EXPECT_EQ(j.at("collision_count").get<int>(), 2);
+  EXPECT_EQ(j.at("collisions")[1].at("kind").get<std::string>(), "step");
+  EXPECT_DOUBLE_EQ(j.at("collisions")[1].at("y").get<double>(), 7.25);
+  ASSERT_TRUE(j.at("planner_latency_ms").is_object());
+  for (const char* k : {"p50", "p99", "max"})
+    EXPECT_TRUE(j.at("planner_latency_ms").at(k).is_number()) << k;
+  EXPECT_TRUE(j.at("planner_cpu_s").is_number());
+  ASSERT_TRUE(j.at("events").is_array());
+  EXPECT_DOUBLE_EQ(j.at("events")[0].at("reaction_s").get<double>(), 2.5);
+  EXPECT_TRUE(j.at("events")[1].at("reaction_s").is_null());
+  ASSERT_TRUE(j.at("series").is_array());
+  ASSERT_EQ(j.at("series").size(), 6U);
+  for (const char* k : {"t_s", "explored_volume_m3", "coverage", "distance_m"}) {
+    EXPECT_TRUE(j.at("series")[3].at(k).is_number()) << k;
+  }
+  // extra is merged at the top level.
+  EXPECT_EQ(j.at("counters").at("lidar_packets").get<int>(), 1000);
+  EXPECT_EQ(j.at("config_file").get<std::string>(), "corridor_door.yaml");
+}
+
+TEST(SimReport, JsonRoundTripKeepsEveryField) {
+  const RunReport r = sample_report();
+  const std::string path = temp_path("round_trip.json");
+  write_report_json(r, path);
+  const RunReport b = read_report_json(path);
+  EXPECT_EQ(b.scenario, r.scenario);
+  EXPECT_EQ(b.mode, r.mode);
+  EXPECT_EQ(b.mission_state, r.mission_state);
+  EXPECT_EQ(b.seed, r.seed);
+  EXPECT_DOUBLE_EQ(b.sim_time_s, r.sim_time_s);
+  EXPECT_DOUBLE_EQ(b.coverage, r.coverage);
+  EXPECT_DOUBLE_EQ(b.explored_volume_m3, r.explored_volume_m3);
+  EXPECT_DOUBLE_EQ(b.reachable_volume_m3, r.reachable_volume_m3);
+  EXPECT_DOUBLE_EQ(b.distance_m, r.distance_m);
+  EXPECT_DOUBLE_EQ(b.planner_cpu_s, r.planner_cpu_s);
+  EXPECT_DOUBLE_EQ(b.planner_latency_ms.p50, 12.5);
+  EXPECT_DOUBLE_EQ(b.planner_latency_ms.p99, 48.25);
+  EXPECT_DOUBLE_EQ(b.planner_latency_ms.max, 90.0);
+  ASSERT_EQ(b.collisions.size(), 2U);
+  EXPECT_DOUBLE_EQ(b.collisions[1].t_s, 230.0);
+  EXPECT_DOUBLE_EQ(b.collisions[1].x, -4.5);
+  EXPECT_DOUBLE_EQ(b.collisions[1].z, 0.5);
+  EXPECT_EQ(b.collisions[0].kind, "body");
+  ASSERT_EQ(b.events.size(), 2U);
+  EXPECT_EQ(b.events[0].name, "close_door");
+  EXPECT_EQ(b.events[0].action, "close");
+  EXPECT_EQ(b.events[0].detail, "region door, out of sight");
+  ASSERT_TRUE(b.events[0].reaction_s.has_value());
+  EXPECT_DOUBLE_EQ(*b.events[0].reaction_s, 2.5);
+  EXPECT_FALSE(b.events[1].reaction_s.has_value());
+  ASSERT_EQ(b.series.size(), r.series.size());
+  EXPECT_DOUBLE_EQ(b.series[4].explored_volume_m3, 40.0);
+  EXPECT_DOUBLE_EQ(b.series[4].coverage, 0.4);
+  EXPECT_DOUBLE_EQ(b.series[4].distance_m, 8.0);
+  EXPECT_EQ(b.extra, r.extra);
+}
+
+TEST(SimReport, NonFiniteNumbersAreWrittenAsNullAndReadAsNaN) {
+  RunReport r = sample_report();
+  r.coverage = std::numeric_limits<double>::quiet_NaN();
+  r.planner_latency_ms.max = std::numeric_limits<double>::infinity();
+  const nlohmann::json j = to_json(r);
+  EXPECT_TRUE(j.at("coverage").is_null());
+  EXPECT_TRUE(j.at("planner_latency_ms").at("max").is_null());
+  const RunReport b = from_json(j);
+  EXPECT_TRUE(std::isnan(b.coverage));
+  EXPECT_TRUE(std::isnan(b.planner_latency_ms.max));
+}
+
+TEST(SimReport, WriteReplacesTheFileAtomicallyAndLeavesNoTemporary) {
+  // Its own directory: other tests of this binary may write at the same time under ctest -j.
+  const std::filesystem::path dir = std::filesystem::path(temp_path("atomic"));
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "atomic.json").string();
+  RunReport r = sample_report();
+  write_report_json(r, path);
+  r.sim_time_s = 999.0;
+  write_report_json(r, path);
+  EXPECT_DOUBLE_EQ(read_report_json(path).sim_time_s, 999.0);
+  for (const auto& e :
+       std::filesystem::directory_iterator(std::filesystem::path(path).parent_path())) {
+    EXPECT_EQ(e.path().string().find(".tmp"), std::string::npos) << e.path();
+  }
+}
+
+TEST(SimReport, ExtraKeyRepeatingAStandardKeyIsRefused) {
+  RunReport r = sample_report();
+  r.extra["coverage"] = 0.5;
+  EXPECT_THROW(to_json(r), std::invalid_argument);
+  r.extra = nlohmann::json::array({1, 2});
+  EXPECT_THROW(to_json(r), std::invalid_argument);
+  r.extra = nullptr;
+  EXPECT_NO_THROW(to_json(r));
+}
+
+TEST(SimReport, UnwritablePathThrowsNamingThePath) {
+  const std::string path = temp_path("no_such_dir") + "/sub/report.json";
+  try {
+    write_report_json(sample_report(), path);
+    FAIL() << "no exception";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(write_explored_volume_png({}, temp_path("no_such_dir") + "/sub/v.png", 1.0),
+               std::runtime_error);
+  EXPECT_THROW(write_map_topdown_png(TopDownInputs{}, temp_path("no_such_dir") + "/sub/m.png"),
+               std::runtime_error);
+}
+
+TEST(SimReport, ReadingABadFileNamesThePathAndTheKey) {
+  const std::string missing = temp_path("missing.json");
+  std::filesystem::remove(missing);
+  EXPECT_THROW(read_report_json(missing), std::runtime_error);
+
+  const std::string garbage = temp_path("garbage.json");
+  std::ofstream(garbage) << "{ not json";
+  EXPECT_THROW(read_report_json(garbage), std::runtime_error);
+
+  nlohmann::json j = to_json(sample_report());
+  j.erase("planner_cpu_s");
+  const std::string no_key = temp_path("no_key.json");
+  std::ofstream(no_key) << j.dump();
+  try {
+    read_report_json(no_key);
+    FAIL() << "no exception";
+  } catch (const std::runtime_error& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find(no_key), std::string::npos) << msg;
+    EXPECT_NE(msg.find("planner_cpu_s"), std::string::npos) << msg;
+  }
+  j = to_json(sample_report());
+  j["series"][0]["coverage"] = "high";
+  EXPECT_THROW(from_json(j), std::runtime_error);
+  j = to_json(sample_report());
+  j["seed"] = -3;
+  EXPECT_THROW(from_json(j), std::runtime_error);
+}
+
+TEST(SimReport, CollisionRecordsAndLatencySummariesConvertWithUnits) {
+  CollisionRecord rec;
+  rec.time = core::time_from_ns(12'500'000'000);
+  rec.position_m = Eigen::Vector3d(1.5, -2.0, 0.25);
+  rec.kind = CollisionKind::kStep;
+  const CollisionEntry e = to_collision_entry(rec);
+  EXPECT_DOUBLE_EQ(e.t_s, 12.5);
+  EXPECT_DOUBLE_EQ(e.x, 1.5);
+  EXPECT_DOUBLE_EQ(e.y, -2.0);
+  EXPECT_DOUBLE_EQ(e.z, 0.25);
+  EXPECT_EQ(e.kind, "step");
+  rec.kind = CollisionKind::kDrop;
+  EXPECT_EQ(to_collision_entry(rec).kind, "drop");
+
+  core::LatencyHistogram h;
+  for (int i = 1; i <= 100; ++i) h.record(core::from_ms(static_cast<double>(i)));
+  const RunReport::Latency l = to_latency_ms(h.summary());
+  EXPECT_NEAR(l.p50, 50.0, 1.0);
+  EXPECT_NEAR(l.p99, 99.0, 1.0);
+  EXPECT_NEAR(l.max, 100.0, 0.5);
+}
+
+// A 12 x 6 m room at 0.2 m: walls 0.2 m thick, floor at z = 0.
+World small_room() {
+  World w(0.2);
+  w.set_box(Box{Eigen::Vector3d(-0.2, -0.2, -0.2), Eigen::Vector3d(12.2, 6.2, 2.5)}, true);
+  w.set_box(Box{Eigen::Vector3d(0.0, 0.0, 0.05), Eigen::Vector3d(12.0, 6.0, 2.4)}, false);
+  w.meta().has_bounds = true;
+  w.meta().bounds = Box{Eigen::Vector3d(-0.3, -0.3, -0.3), Eigen::Vector3d(12.3, 6.3, 2.6)};
+  return w;
+}
+
+TEST(SimReport, TopDownPictureHasTheLayoutSizeAndTheTrajectoryAtItsPixels) {
+  const World w = small_room();
+  octomap::OcTree explored(0.2);
+  // The explored map saw the floor area x in [1, 3] as free at z = 1 and one
+  // wall voxel column as occupied.
+  for (double x = 1.1; x < 3.0; x += 0.2) {
+    for (double y = 1.1; y < 3.0; y += 0.2) {
+      explored.updateNode(octomap::point3d(static_cast<float>(x), static_cast<float>(y), 1.0F),
+                          false);
+    }
+  }
+  explored.updateNode(octomap::point3d(12.1F, 3.1F, 1.0F), true);
+
+  TopDownInputs in;
+  in.truth = &w;
+  in.explored = &explored;
+  in.trajectory = {Eigen::Vector3d(1, 5, 0), Eigen::Vector3d(6, 5, 0), Eigen::Vector3d(10, 5, 0)};
+  in.route_waypoints = {Eigen::Vector3d(10, 1, 0)};
+  in.frontiers = {Eigen::Vector3d(11, 0.5, 1.0)};
+  in.graph_edges = {{Eigen::Vector3d(4, 1, 0), Eigen::Vector3d(8, 1, 0)}};
+  in.removed_edges = {{Eigen::Vector3d(4, 3, 0), Eigen::Vector3d(8, 3, 0)}};
+  in.collisions = {Eigen::Vector3d(6, 4, 0)};
+  in.px_per_m = 20.0;
+  const TopDownLayout l = topdown_layout(in);
+  EXPECT_DOUBLE_EQ(l.px_per_m, 20.0);
+  EXPECT_DOUBLE_EQ(l.z_min_m, 0.25);
+  EXPECT_DOUBLE_EQ(l.z_max_m, 1.25);
+
+  const std::string path = temp_path("map_topdown.png");
+  write_map_topdown_png(in, path);
+  const cv::Mat img = cv::imread(path, cv::IMREAD_COLOR);
+  ASSERT_FALSE(img.empty());
+  EXPECT_EQ(img.cols, l.width_px);
+  EXPECT_EQ(img.rows, l.height_px);
+
+  // Trajectory: on the polyline (3, 5) and (8, 5).
+  for (const double x : {3.0, 8.0}) {
+    const auto [u, v] = l.to_pixel(x, 5.0);
+    EXPECT_TRUE(has_colour(img, u, v, colors::kTrajectory)) << "x " << x;
+  }
+  // Ground-truth wall (x = 12.1, y = 1) in dark grey; the explored wall voxel
+  // darker blue; explored free floor light blue; the room's unseen interior
+  // stays background.
+  {
+    const auto [u, v] = l.to_pixel(12.1, 1.0);
+    EXPECT_TRUE(has_colour(img, u, v, colors::kTruthWall));
+  }
+  {
+    const auto [u, v] = l.to_pixel(12.1, 3.1);
+    EXPECT_TRUE(has_colour(img, u, v, colors::kExploredOccupied));
+  }
+  {
+    const auto [u, v] = l.to_pixel(2.0, 2.0);
+    EXPECT_TRUE(has_colour(img, u, v, colors::kExploredFree));
+  }
+  {
+    const auto [u, v] = l.to_pixel(5.0, 1.9);
+    EXPECT_TRUE(has_colour(img, u, v, colors::kBackground));
+  }
+  {
+    const auto [u, v] = l.to_pixel(6.0, 1.0);
+    EXPECT_TRUE(has_colour(img, u, v, colors::kGraphEdge));
+  }
+  {
+    const auto [u, v] = l.to_pixel(6.0, 3.0);
+    EXPECT_TRUE(has_colour(img, u, v, colors::kRemovedEdge));
+  }
+  {
+    const auto [u, v] = l.to_pixel(6.0, 4.0);
+    EXPECT_TRUE(has_colour(img, u, v, colors::kCollision));
+  }
+  {
+    const auto [u, v] = l.to_pixel(11.0, 0.5);
+    EXPECT_TRUE(has_colour(img, u, v, colors::kFrontier));
+  }
+  {
+    // Circle of radius 5 px around the waypoint.
+    const auto [u, v] = l.to_pixel(10.0, 1.0);
+    EXPECT_TRUE(has_colour(img, u + 5, v, colors::kWaypoint));
+  }
+}
+
+TEST(SimReport, DefaultSliceFollowsTheTrajectoryUpARamp) {
+  // Two levels: a floor at z = 0 for x < 6 and a floor at z = 3 for x >= 6
+  // (top faces), each with a 2 m high wall along y = 4. The robot walks on
+  // both. A fixed slice over the whole trajectory (0.25 .. 4.25 m) would
+  // draw the upper floor as wall; the default slice must not.
+  World w(0.2);
+  w.set_box(Box{Eigen::Vector3d(0.0, 0.0, -0.2), Eigen::Vector3d(5.99, 4.0, -0.01)}, true);
+  w.set_box(Box{Eigen::Vector3d(6.0, 0.0, 2.8), Eigen::Vector3d(12.0, 4.0, 2.99)}, true);
+  w.set_box(Box{Eigen::Vector3d(0.0, 4.0, 0.0), Eigen::Vector3d(5.99, 4.2, 2.0)}, true);
+  w.set_box(Box{Eigen::Vector3d(6.0, 4.0, 3.0), Eigen::Vector3d(12.0, 4.2, 5.0)}, true);
+  TopDownInputs in;
+  in.truth = &w;
+  for (double x = 0.5; x < 12.0; x += 0.5) in.trajectory.emplace_back(x, 1.0, x < 6.0 ? 0.0 : 3.0);
+  const TopDownLayout l = topdown_layout(in);
+  EXPECT_TRUE(l.follows_trajectory);
+  const std::string path = temp_path("map_ramp.png");
+  write_map_topdown_png(in, path);
+  const cv::Mat img = cv::imread(path, cv::IMREAD_COLOR);
+  ASSERT_FALSE(img.empty());
+  for (const double x : {2.0, 9.0}) {
+    const auto [uw, vw] = l.to_pixel(x, 4.1);
+    EXPECT_TRUE(has_colour(img, uw, vw, colors::kTruthWall)) << "wall at x " << x;
+    const auto [uf, vf] = l.to_pixel(x, 2.5);
+    EXPECT_TRUE(has_colour(img, uf, vf, colors::kBackground)) << "floor at x " << x;
+  }
+  // A fixed slice given by the caller is used as is: the upper floor shows.
+  in.z_range_m = std::make_pair(0.25, 4.25);
+  const TopDownLayout fixed = topdown_layout(in);
+  EXPECT_FALSE(fixed.follows_trajectory);
+  write_map_topdown_png(in, path);
+  const cv::Mat img2 = cv::imread(path, cv::IMREAD_COLOR);
+  ASSERT_FALSE(img2.empty());
+  const auto [uf, vf] = fixed.to_pixel(9.0, 2.5);
+  EXPECT_TRUE(has_colour(img2, uf, vf, colors::kTruthWall));
+}
+
+TEST(SimReport, TopDownPictureIsClampedToTheMaximumSide) {
+  TopDownInputs in;
+  in.trajectory = {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(1000, 200, 0)};
+  in.px_per_m = 10.0;
+  const TopDownLayout l = topdown_layout(in);
+  EXPECT_LT(l.px_per_m, 10.0);
+  EXPECT_LE(l.width_px, kMaxImageSidePx);
+  EXPECT_LE(l.height_px, kMaxImageSidePx);
+  const std::string path = temp_path("map_large.png");
+  write_map_topdown_png(in, path);
+  const cv::Mat img = cv::imread(path, cv::IMREAD_COLOR);
+  ASSERT_FALSE(img.empty());
+  EXPECT_EQ(img.cols, l.width_px);
+  const auto [u, v] = l.to_pixel(500.0, 100.0);
+  EXPECT_TRUE(has_colour(img, u, v, colors::kTrajectory));
+}
+
+TEST(SimReport, EmptyTopDownInputsStillWriteAValidPicture) {
+  const std::string path = temp_path("map_empty.png");
+  write_map_topdown_png(TopDownInputs{}, path);
+  const cv::Mat img = cv::imread(path, cv::IMREAD_COLOR);
+  ASSERT_FALSE(img.empty());
+  const TopDownLayout l = topdown_layout(TopDownInputs{});
+  EXPECT_EQ(img.cols, l.width_px);
+  EXPECT_EQ(img.rows, l.height_px);
+  // Nothing in the map area but the background (the legend has swatches).
+  const cv::Mat map_area = img(cv::Rect(l.map_x0_px, l.map_y0_px, l.map_width_px, l.map_height_px));
+  EXPECT_EQ(count_colour(map_area, colors::kBackground),
+            static_cast<std::size_t>(l.map_width_px) * static_cast<std::size_t>(l.map_height_px));
+
+  // Ground truth only, no explored map.
+  const World w = small_room();
+  TopDownInputs truth_only;
+  truth_only.truth = &w;
+  write_map_topdown_png(truth_only, path);
+  const cv::Mat img2 = cv::imread(path, cv::IMREAD_COLOR);
+  ASSERT_FALSE(img2.empty());
+  EXPECT_GT(count_colour(img2, colors::kTruthWall), 100U);
+}
+
+TEST(SimReport, VolumePlotHasItsSizeTheCurveAndTheReachableLine) {
+  const RunReport r = sample_report();
+  const std::string path = temp_path("explored_volume.png");
+  write_explored_volume_png(r.series, path, 60.0);
+  const cv::Mat img = cv::imread(path, cv::IMREAD_COLOR);
+  ASSERT_FALSE(img.empty());
+  EXPECT_EQ(img.cols, kVolumePlotWidthPx);
+  EXPECT_EQ(img.rows, kVolumePlotHeightPx);
+  EXPECT_GT(count_colour(img, colors::kVolumeCurve), 200U);
+  EXPECT_GT(count_colour(img, colors::kCoverageCurve), 200U);
+  EXPECT_GT(count_colour(img, colors::kReachableLine), 200U);
+}
+
+TEST(SimReport, EmptySeriesStillWritesAValidVolumePlot) {
+  const std::string path = temp_path("explored_volume_empty.png");
+  write_explored_volume_png({}, path, 0.0);
+  const cv::Mat img = cv::imread(path, cv::IMREAD_COLOR);
+  ASSERT_FALSE(img.empty());
+  EXPECT_EQ(img.cols, kVolumePlotWidthPx);
+  EXPECT_EQ(img.rows, kVolumePlotHeightPx);
+  EXPECT_EQ(count_colour(img, colors::kReachableLine), 0U);
+  // Non-finite rows are skipped, not drawn.
+  std::vector<SeriesRow> rows = {{0.0, 0.0, 0.0, 0.0},
+                                 {std::numeric_limits<double>::quiet_NaN(), 5.0, 0.1, 1.0},
+                                 {10.0, 20.0, 0.5, 3.0},
+                                 {12.0, 1e300, 0.6, 4.0}};  // nonsense: skipped, no endless ticks
+  write_explored_volume_png(rows, path, 40.0);
+  const cv::Mat img2 = cv::imread(path, cv::IMREAD_COLOR);
+  ASSERT_FALSE(img2.empty());
+  EXPECT_GT(count_colour(img2, colors::kVolumeCurve), 100U);
+}
+
+}  // namespace
+}  // namespace stage::sim
