@@ -114,6 +114,8 @@ planner:
   checkpoint_path: /var/lib/stage_planner/map.ckpt
   checkpoint_period_s: 30
   resume_from_checkpoint: true
+  # Follow a known route (docs/mission.md); or pass --route FILE for one run.
+  # mission: {type: route, route_file: routes/survey.yaml, goal_tolerance_m: 0.3}
 
 # NMPC path tracking and safety supervision at 50 Hz (docs/control.md).
 control:

@@ -71,6 +71,8 @@ planner:
   max_state_age_ms: 200
 
 # The controller follows the mission's segments through the simulated base.
+# The mission: stage_sim passes `--route FILE` (docs/mission.md), the same as
+#   planner.mission: {type: route, route_file: FILE}
 control:
   robot_type: legged
   rate_hz: 50

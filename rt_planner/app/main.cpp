@@ -1,11 +1,17 @@
 // stage_planner: the onboard STAGE planner process (DESIGN.md sections 1 and
-// 3). Loads the configuration, then hands over to App (start-up, supervisor
-// loop with systemd notifications, orderly stop on SIGTERM/SIGINT).
+// 3). Loads the configuration (with --set overrides and --route), loads and
+// checks the mission's route, then hands over to App (start-up, supervisor
+// loop with systemd notifications, orderly stop on SIGTERM/SIGINT) and, with
+// --stats-out, writes the run's statistics at stop.
 // Exit codes: 0 ok, 1 runtime failure, 2 usage or configuration error.
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
+#include <filesystem>
 #include <memory>
+#include <optional>
+#include <stdexcept>
 #include <utility>
 #include <string>
 #include <string_view>
@@ -20,7 +26,19 @@
 #include "stage/app/lidar_component.hpp"
 #include "stage/app/planner_component.hpp"
 #include "stage/app/log.hpp"
+#include "stage/app/run_stats.hpp"
 #include "stage/app/sd_notify.hpp"
+#include "stage/explore/route.hpp"
+#include "stage/explore/route_mission.hpp"
+
+namespace {
+
+void print_problems(const stage::core::config::ConfigError& e, const std::string& file) {
+  for (const auto& p : e.problems()) std::fprintf(stderr, "stage_planner: error: %s\n", p.c_str());
+  std::fprintf(stderr, "stage_planner: %zu problem(s) in %s\n", e.problems().size(), file.c_str());
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   using namespace stage::app;
@@ -40,13 +58,43 @@ int main(int argc, char** argv) {
     return kExitOk;
   }
   AppConfig config;
+  std::string route_file;
+  if (!cmd.route_path.empty()) {
+    std::error_code ec;
+    const auto abs = std::filesystem::absolute(cmd.route_path, ec);
+    route_file = ec ? cmd.route_path : abs.lexically_normal().string();
+  }
   try {
-    config = load_app_config(cmd.config_path);
+    config = load_app_config(cmd.config_path, cmd.config_overrides(route_file));
   } catch (const stage::core::config::ConfigError& e) {
-    for (const auto& p : e.problems()) std::fprintf(stderr, "stage_planner: error: %s\n", p.c_str());
-    std::fprintf(stderr, "stage_planner: %zu problem(s) in %s\n", e.problems().size(),
-                 cmd.config_path.c_str());
+    print_problems(e, cmd.config_path);
     return kExitUsage;
+  }
+  // The mission's route: loaded and checked now, so that --check covers it.
+  std::optional<stage::explore::Route> route;
+  if (config.planner && config.planner->mission) {
+    const MissionOptions& m = *config.planner->mission;
+    if (m.route_file.empty()) {
+      std::fprintf(stderr,
+                   "stage_planner: error: %s: planner.mission: no route_file; give one or --route FILE\n",
+                   cmd.config_path.c_str());
+      return kExitUsage;
+    }
+    try {
+      route = stage::explore::load_route(m.route_file);
+      (void)stage::explore::RouteMission(*route, m.options);
+    } catch (const stage::core::config::ConfigError& e) {
+      print_problems(e, m.route_file);
+      return kExitUsage;
+    } catch (const std::invalid_argument& e) {
+      std::fprintf(stderr, "stage_planner: error: %s: %s\n", m.route_file.c_str(), e.what());
+      return kExitUsage;
+    }
+    // A route's speed limit caps the controller's cruise speed.
+    if (route->speed_limit_mps && config.control) {
+      double& cruise = config.control->path.cruise_speed_mps;
+      cruise = std::min(cruise, *route->speed_limit_mps);
+    }
   }
   // $STAGE_CPU_AFFINITY (systemd/stage-planner.env): checked by --check too.
   const char* affinity_env = std::getenv("STAGE_CPU_AFFINITY");
@@ -61,6 +109,12 @@ int main(int argc, char** argv) {
                 cmd.config_path.c_str(), config.robot.name.c_str(),
                 std::string(to_string(config.robot.type)).c_str(),
                 std::string(to_string(config.planning_space())).c_str(), config.threads.size());
+    if (route) {
+      const bool planar = config.planner->mission->options.planar;
+      std::printf("%s: valid route (%zu waypoints, %.1f m%s)\n",
+                  config.planner->mission->route_file.c_str(), route->waypoints.size(),
+                  route->length_m(planar), planar ? " in x, y" : "");
+    }
     return kExitOk;
   }
 
@@ -86,6 +140,8 @@ int main(int argc, char** argv) {
     const AppConfig& cfg = app.config();
     FirmwareComponent* firmware = nullptr;
     LidarComponent* lidar = nullptr;
+    ControllerComponent* controller = nullptr;
+    PlannerComponent* planner = nullptr;
     if (cfg.firmware) {
       auto c = std::make_unique<FirmwareComponent>(*cfg.firmware, log);
       firmware = c.get();
@@ -97,15 +153,46 @@ int main(int argc, char** argv) {
       app.add_component(std::move(c));
     }
     if (cfg.control && firmware != nullptr) {
-      app.add_component(
-          std::make_unique<ControllerComponent>(*cfg.control, firmware, *cfg.firmware, log));
+      auto c = std::make_unique<ControllerComponent>(*cfg.control, firmware, *cfg.firmware, log);
+      controller = c.get();
+      app.add_component(std::move(c));
     }
     if (cfg.map && lidar != nullptr) {
-      // Started after lidar and firmware, whose receivers it reads.
-      app.add_component(std::make_unique<PlannerComponent>(
-          cfg.planner.value_or(PlannerOptions{}), *cfg.map, lidar, firmware, log));
+      // Started after lidar, firmware and controller, whose boxes it uses.
+      auto c = std::make_unique<PlannerComponent>(cfg.planner.value_or(PlannerOptions{}), *cfg.map,
+                                                  lidar, firmware, log);
+      if (route) c->set_mission(std::move(*route), controller);
+      planner = c.get();
+      app.add_component(std::move(c));
+    } else if (route) {
+      log.warn("mission: no planner thread in this configuration (needs map: and lidar:); the route is not run");
     }
-    return app.run(signal_fd);
+    int code = app.run(signal_fd);
+    if (!cmd.stats_out_path.empty()) {
+      // Every thread has joined: the counters are final.
+      RunStatsReport report;
+      report.exit_code = code;
+      if (planner != nullptr) {
+        report.planner_present = true;
+        report.planner = planner->run_stats();
+      }
+      if (controller != nullptr) {
+        report.controller_present = true;
+        report.controller = controller->run_stats();
+      }
+      if (lidar != nullptr && lidar->receiver() != nullptr) {
+        report.lidar_present = true;
+        report.lidar = lidar->receiver()->stats();
+      }
+      const std::string error = write_text_file_atomically(cmd.stats_out_path, to_json(report));
+      if (error.empty()) {
+        log.info("statistics written to " + cmd.stats_out_path);
+      } else {
+        log.error("--stats-out: " + error);
+        if (code == kExitOk) code = kExitRuntime;
+      }
+    }
+    return code;
   } catch (const std::exception& e) {
     log.error(std::string("start-up failed: ") + e.what());
     return kExitRuntime;

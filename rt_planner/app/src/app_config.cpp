@@ -224,6 +224,27 @@ void read_config(Node& node, AppConfig& out) {
   if (out.planner && out.planner->pose_source == PoseSource::kFirmware && !out.firmware) {
     node.error("planner", "pose_source firmware needs a firmware: section (or pose_source: fixed)");
   }
+  if (out.planner && out.planner->mission) {
+    MissionOptions& m = *out.planner->mission;
+    // Legged robots plan on the ground surface: route checks in x, y only.
+    m.options.planar = out.robot.type == RobotType::kLegged;
+    if (!out.firmware) {
+      node.error("planner", "mission needs a firmware: section (the robot's position comes from the base)");
+    }
+    if (out.control) {
+      const auto& sup = out.control->supervisor;
+      if (2 * m.options.restamp_period > sup.segment_timeout) {
+        node.error("planner", "mission.restamp_period_ms " + ms_text(m.options.restamp_period) +
+                                  " must be at most half of control.supervisor.segment_timeout_ms (" +
+                                  ms_text(sup.segment_timeout) + "), or the segment goes stale");
+      }
+      if (m.options.goal_tolerance_m < out.control->path.goal_tolerance_m) {
+        node.error("planner", "mission.goal_tolerance_m must be at least control.path.goal_tolerance_m (" +
+                                  std::to_string(out.control->path.goal_tolerance_m) +
+                                  "): the controller would stop short of the mission's goal");
+      }
+    }
+  }
 
   for (const auto& t : out.threads) {
     if (out.process.supervisor_period > t.spec.liveness_deadline) {
@@ -236,8 +257,132 @@ void read_config(Node& node, AppConfig& out) {
   }
 }
 
-AppConfig load_app_config(const std::string& path) {
-  return core::config::load_file_as<AppConfig>(path);
+namespace {
+
+// Splits "a.b[2].c" into ("a", -1), ("b", 2), ("c", -1); false when malformed.
+struct KeyPart {
+  std::string name;
+  long index = -1;
+};
+bool split_key(const std::string& key, std::vector<KeyPart>& parts) {
+  std::size_t start = 0;
+  while (start <= key.size()) {
+    const std::size_t dot = key.find('.', start);
+    std::string part = key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    KeyPart kp;
+    const std::size_t bracket = part.find('[');
+    if (bracket != std::string::npos) {
+      if (part.back() != ']' || bracket + 2 > part.size() - 1) return false;
+      const std::string digits = part.substr(bracket + 1, part.size() - bracket - 2);
+      if (digits.empty() || digits.find_first_not_of("0123456789") != std::string::npos) return false;
+      kp.index = std::stol(digits);
+      part = part.substr(0, bracket);
+    }
+    if (part.empty()) return false;
+    kp.name = part;
+    parts.push_back(kp);
+    if (dot == std::string::npos) break;
+    start = dot + 1;
+  }
+  return !parts.empty();
+}
+
+// Applies one override to `root`; returns an error message or "".
+std::string apply_override(YAML::Node& root, const ConfigOverride& o) {
+  std::vector<KeyPart> parts;
+  if (!split_key(o.key, parts)) return "malformed key (expected a.b.c or a.b[2].c)";
+  YAML::Node value;
+  if (o.literal) {
+    value = YAML::Node(o.value);
+  } else {
+    try {
+      value = o.value.empty() ? YAML::Node(std::string()) : YAML::Load(o.value);
+    } catch (const YAML::Exception& e) {
+      return "value '" + o.value + "' is not valid YAML: " + e.msg;
+    }
+  }
+  YAML::Node cur;
+  cur.reset(root);
+  std::string walked;
+  for (std::size_t i = 0; i < parts.size(); ++i) {
+    const KeyPart& kp = parts[i];
+    const bool last = i + 1 == parts.size();
+    if (!cur.IsMap() && !cur.IsNull()) return "'" + walked + "' is not a mapping";
+    walked += (walked.empty() ? "" : ".") + kp.name;
+    if (kp.index < 0) {
+      if (last) {
+        cur[kp.name] = value;
+        return "";
+      }
+      YAML::Node next = cur[kp.name];
+      if (!next.IsDefined() || next.IsNull()) {
+        cur[kp.name] = YAML::Node(YAML::NodeType::Map);
+        next.reset(cur[kp.name]);
+      }
+      cur.reset(next);
+      continue;
+    }
+    YAML::Node list = cur[kp.name];
+    if (!list.IsDefined() || !list.IsSequence()) return "'" + walked + "' is not a list";
+    if (static_cast<std::size_t>(kp.index) >= list.size()) {
+      return "index " + std::to_string(kp.index) + " is past the end of '" + walked + "' (" +
+             std::to_string(list.size()) + " elements)";
+    }
+    walked += "[" + std::to_string(kp.index) + "]";
+    if (last) {
+      list[static_cast<std::size_t>(kp.index)] = value;
+      return "";
+    }
+    YAML::Node element = list[static_cast<std::size_t>(kp.index)];
+    cur.reset(element);
+  }
+  return "";
+}
+
+std::string directory_of(const std::string& path) {
+  const std::size_t slash = path.rfind('/');
+  return slash == std::string::npos ? std::string(".") : path.substr(0, slash == 0 ? 1 : slash);
+}
+
+}  // namespace
+
+AppConfig load_app_config(const std::string& path, const std::vector<ConfigOverride>& overrides) {
+  AppConfig config;
+  if (overrides.empty()) {
+    config = core::config::load_file_as<AppConfig>(path);
+  } else {
+    std::string text;
+    YAML::Node root;
+    bool parsed = false;
+    try {
+      root = YAML::LoadFile(path);
+      parsed = true;
+    } catch (const YAML::BadFile&) {
+      parsed = false;  // load_file reports it
+    } catch (const YAML::Exception&) {
+      parsed = false;  // a syntax error: load_file reports it with line and column
+    }
+    if (!parsed) {
+      config = core::config::load_file_as<AppConfig>(path);
+    } else {
+      if (!root.IsMap()) root = YAML::Node(YAML::NodeType::Map);
+      std::vector<std::string> problems;
+      for (const auto& o : overrides) {
+        const std::string why = apply_override(root, o);
+        if (!why.empty()) problems.push_back(path + ": --set " + o.key + ": " + why);
+      }
+      if (!problems.empty()) throw core::config::ConfigError(problems);
+      YAML::Emitter emitter;
+      emitter << root;
+      core::config::load_string(emitter.c_str(), path,
+                                [&](core::config::Node& n) { read_config(n, config); });
+    }
+  }
+  if (config.planner && config.planner->mission) {
+    std::string& route = config.planner->mission->route_file;
+    if (!route.empty() && route.front() != '/') route = directory_of(path) + "/" + route;
+  }
+  return config;
 }
 
 std::string_view to_string(RobotType type) noexcept {

@@ -114,6 +114,18 @@ void ControllerComponent::start(ThreadLauncher& launcher) {
             " Hz NMPC tracker, commands to the base through the firmware transport");
 }
 
+ControllerComponent::RunStats ControllerComponent::run_stats() const {
+  RunStats r;
+  if (loop_) {
+    r.counters = loop_->counters();
+    r.supervisor_mode = loop_->supervisor().mode();
+    r.tick = loop_->latency().summary();
+  }
+  r.frames_sent = tx_counters_.frames_sent.load();
+  r.send_failures = tx_counters_.send_failures.load();
+  return r;
+}
+
 void ControllerComponent::request_stop() noexcept {
   stop_.store(true, std::memory_order_release);
   thread_.request_stop();
@@ -132,6 +144,9 @@ void ControllerComponent::join() noexcept {
   os << "controller stats: ticks=" << c.ticks << " solves=" << c.solves
      << " solver_failures=" << c.solver_failures << " deadline_misses=" << c.deadline_misses
      << " overruns=" << c.overruns << " late_starts=" << c.late_starts
+     << " segments_loaded=" << c.segments_loaded
+     << " segments_rejected=" << c.segments_rejected
+     << " supervisor_mode=" << control::to_string(loop_->supervisor().mode())
      << " frames_sent=" << tx_counters_.frames_sent.load()
      << " send_failures=" << tx_counters_.send_failures.load()
      << " tick_p50_us=" << core::to_us(lat.p50) << " tick_p99_us=" << core::to_us(lat.p99)

@@ -2,8 +2,10 @@
 #include "stage/app/planner_component.hpp"
 
 #include <sys/stat.h>
+#include <time.h>
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <sstream>
 #include <utility>
@@ -23,6 +25,12 @@ Eigen::Isometry3d base_pose(const fw::RobotState& s) {
 bool file_exists(const std::string& path) {
   struct stat st {};
   return ::stat(path.c_str(), &st) == 0;
+}
+
+std::string fixed(double v, int digits = 1) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
 }
 
 }  // namespace
@@ -56,6 +64,26 @@ void read_config(core::config::Node& node, PlannerOptions& out) {
   node.get_s("checkpoint_period_s", out.checkpoint_period, {1.0, 86400.0});
   node.get("resume_from_checkpoint", out.resume_from_checkpoint);
   node.get_ms("scan_poll_ms", out.scan_poll, {1.0, 100.0});
+  if (node.has("mission")) {
+    out.mission.emplace();
+    read_config(node.child("mission"), *out.mission);
+  }
+}
+
+void read_config(core::config::Node& node, MissionOptions& out) {
+  node.require("type");
+  node.get_enum("type", out.type, {{"route", MissionType::kRoute}});
+  // May be left out of a profile that only tunes the mission: stage_planner
+  // then needs --route FILE (main checks that a route file is known).
+  node.get("route_file", out.route_file);
+  explore::read_config(node, out.options);
+}
+
+std::string_view to_string(MissionType type) noexcept {
+  switch (type) {
+    case MissionType::kRoute: return "route";
+  }
+  return "route";
 }
 
 PlannerComponent::PlannerComponent(PlannerOptions options, map::MapConfig map_config,
@@ -69,6 +97,11 @@ PlannerComponent::~PlannerComponent() {
   join();
 }
 
+void PlannerComponent::set_mission(explore::Route route, ControllerComponent* controller) {
+  route_ = std::move(route);
+  controller_ = controller;
+}
+
 void PlannerComponent::start(ThreadLauncher& launcher) {
   rx_ = lidar_ != nullptr ? lidar_->receiver() : nullptr;
   link_ = firmware_ != nullptr ? firmware_->link() : nullptr;
@@ -76,6 +109,16 @@ void PlannerComponent::start(ThreadLauncher& launcher) {
   if (options_.pose_source == PoseSource::kFirmware && link_ == nullptr) {
     throw std::runtime_error(
         "planner: pose_source firmware needs a firmware: section (or use pose_source: fixed)");
+  }
+  if (options_.mission) {
+    if (!route_) throw std::runtime_error("planner: planner.mission is set but no route was loaded");
+    if (link_ == nullptr) throw std::runtime_error("planner: the mission needs the firmware link (robot position)");
+    mission_ = std::make_unique<explore::RouteMission>(*route_, options_.mission->options);
+    log_.info("mission: route of " + std::to_string(mission_->waypoint_count()) + " waypoints, " +
+              fixed(mission_->length_m()) + " m (" + options_.mission->route_file + "), " +
+              (controller_ != nullptr ? "segments to the controller"
+                                      : "no controller: the mission is tracked, nothing moves") +
+              "; waiting for the robot's position");
   }
   world_ = std::make_unique<map::WorldModel>(map_config_);
   points_.resize(rx_->config().scan.max_points_per_scan);
@@ -112,12 +155,61 @@ bool PlannerComponent::take_scans(const Heartbeat* alive) noexcept {
   return any;
 }
 
+void PlannerComponent::run_mission(core::Time now) {
+  if (!mission_) return;
+  fw::RobotState s{};
+  if (!link_->state_box().read(s) || !s.valid || !s.pose_valid || now - s.stamp > options_.max_state_age) {
+    ++counters_.mission_no_state;
+    return;
+  }
+  if (mission_->update(now, Eigen::Vector3d(s.x_m, s.y_m, s.z_m), segment_)) {
+    ++counters_.segments_written;
+    if (controller_ != nullptr) controller_->segment_box().write_from_rt(segment_);
+  }
+  if (mission_->waypoints_reached() != logged_reached_) {
+    logged_reached_ = mission_->waypoints_reached();
+    if (log_.enabled(LogLevel::kDebug)) {
+      log_.debug("mission: " + std::to_string(logged_reached_) + "/" +
+                 std::to_string(mission_->waypoint_count()) + " waypoints reached, robot at " +
+                 fixed(s.x_m, 2) + " " + fixed(s.y_m, 2) + " " + fixed(s.z_m, 2) + ", " +
+                 fixed(mission_->remaining_m()) + " m left, segment " +
+                 std::to_string(mission_->segment_id()));
+    }
+  }
+  const explore::MissionState state = mission_->state();
+  if (state == logged_state_) return;
+  // A state change: a few per mission, logged from this (non-RT) thread.
+  if (logged_state_ == explore::MissionState::kIdle) mission_start_ = now;
+  std::string line = "mission: " + std::string(explore::to_string(logged_state_)) + " -> " +
+                     std::string(explore::to_string(state)) + " (" +
+                     std::to_string(mission_->waypoints_reached()) + "/" +
+                     std::to_string(mission_->waypoint_count()) + " waypoints reached, " +
+                     fixed(mission_->remaining_m()) + " m left";
+  if (state == explore::MissionState::kRunning) {
+    line += ", robot at " + fixed(s.x_m, 2) + " " + fixed(s.y_m, 2) + " " + fixed(s.z_m, 2);
+  } else {
+    line += ", " + fixed(core::to_seconds(now - mission_start_)) + " s";
+  }
+  line += ")";
+  if (state == explore::MissionState::kAborted) {
+    log_.warn(line);
+  } else {
+    log_.info(line);
+  }
+  logged_state_ = state;
+}
+
 void PlannerComponent::run(std::stop_token stop, Heartbeat alive) {
   core::Time next_checkpoint = core::MonotonicClock::now() + options_.checkpoint_period;
   const timespec poll = core::to_timespec(core::Time{options_.scan_poll});
   while (!stop.stop_requested()) {
+    const core::Time started = core::MonotonicClock::now();
     const bool any = take_scans(&alive);
+    // The mission runs every iteration: it never waits for a scan.
+    run_mission(core::MonotonicClock::now());
     const core::Time now = core::MonotonicClock::now();
+    if (any) latency_.record(now - started);
+    ++counters_.iterations;
     alive(now);
     if (!options_.checkpoint_path.empty() && now >= next_checkpoint) {
       checkpoint();
@@ -125,6 +217,32 @@ void PlannerComponent::run(std::stop_token stop, Heartbeat alive) {
     }
     if (!any) ::clock_nanosleep(CLOCK_MONOTONIC, 0, &poll, nullptr);
   }
+  timespec cpu{};
+  if (::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu) == 0) {
+    cpu_ns_.store(std::int64_t{cpu.tv_sec} * 1'000'000'000 + cpu.tv_nsec, std::memory_order_release);
+  }
+}
+
+PlannerComponent::RunStats PlannerComponent::run_stats() const {
+  RunStats r;
+  r.counters = counters_;
+  r.latency = latency_.summary();
+  r.cpu_s = static_cast<double>(cpu_ns_.load(std::memory_order_acquire)) * 1e-9;
+  if (mission_) {
+    r.has_mission = true;
+    r.mission_state = mission_->state();
+    r.waypoints_reached = mission_->waypoints_reached();
+    r.route_waypoints = mission_->waypoint_count();
+    r.remaining_m = mission_->remaining_m();
+    r.segments_issued = mission_->segments_issued();
+  } else if (route_) {
+    r.route_waypoints = route_->waypoints.size();
+  }
+  if (world_) {
+    r.map_nodes = world_->tree().size();
+    r.frontiers = world_->frontier_count();
+  }
+  return r;
 }
 
 void PlannerComponent::integrate(const velodyne::Scan& scan) noexcept {
@@ -190,7 +308,15 @@ void PlannerComponent::join() noexcept {
        << " frontiers=" << world_->frontier_count()
        << " memory_cap_reached=" << m.memory_cap_reached
        << " checkpoints_written=" << counters_.checkpoints_written
-       << " checkpoint_failures=" << counters_.checkpoint_failures;
+       << " checkpoint_failures=" << counters_.checkpoint_failures
+       << " iterations=" << counters_.iterations;
+    if (mission_) {
+      os << " mission_state=" << explore::to_string(mission_->state())
+         << " waypoints_reached=" << mission_->waypoints_reached()
+         << " route_waypoints=" << mission_->waypoint_count()
+         << " segments_written=" << counters_.segments_written
+         << " mission_no_state=" << counters_.mission_no_state;
+    }
     log_.info(os.str());
   } catch (const std::exception& e) {
     log_.error(std::string("planner: final checkpoint failed: ") + e.what());

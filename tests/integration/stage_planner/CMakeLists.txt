@@ -1,5 +1,22 @@
 # End-to-end tests of the stage_planner binary with its components: the real
-# capture replayed by stage_pcap into stage_planner's lidar_rx over loopback.
+# capture replayed by stage_pcap into stage_planner's lidar_rx over loopback,
+# the controller link and the route mission against a base played by the
+# test on the UDP CAN tunnel.
+
+# Route mission (issue 6): --route, --set, --stats-out; the JSON is checked
+# with nlohmann-json (test only).
+find_package(nlohmann_json QUIET)
+if(TARGET nlohmann_json::nlohmann_json)
+  stage_add_test(stage_planner_route_mission_test SOURCES route_mission_test.cpp
+                 LIBS stage::core stage::fw nlohmann_json::nlohmann_json
+                 LABELS integration RESOURCE_LOCK sim_profile_ports TIMEOUT 120)
+  add_dependencies(stage_planner_route_mission_test stage_planner)
+  target_include_directories(stage_planner_route_mission_test PRIVATE
+    ${CMAKE_CURRENT_SOURCE_DIR}/../app ${CMAKE_CURRENT_SOURCE_DIR}/../../unit/app)
+else()
+  message(STATUS "stage_planner_route_mission_test skipped: nlohmann-json3-dev not found")
+endif()
+
 if(NOT TARGET stage_pcap)
   return()
 endif()

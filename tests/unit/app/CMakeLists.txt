@@ -1,5 +1,6 @@
-# Unit tests of rt_planner/app: configuration, command line, sd_notify,
-# supervisor state machine, shipped configs, the systemd unit.
+# Unit tests of rt_planner/app: configuration (with --set overrides and the
+# mission section), command line, sd_notify, supervisor state machine,
+# shipped configs, the systemd unit, the --stats-out JSON.
 stage_add_test(app_config_test SOURCES app_config_test.cpp LIBS stage::app LABELS unit)
 stage_add_test(shipped_configs_test SOURCES shipped_configs_test.cpp LIBS stage::app LABELS unit)
 stage_add_test(command_line_test SOURCES command_line_test.cpp LIBS stage::app LABELS unit)
@@ -10,3 +11,10 @@ stage_add_test(log_test SOURCES log_test.cpp LIBS stage::app LABELS unit)
 stage_add_test(component_test SOURCES component_test.cpp LIBS stage::app LABELS unit)
 stage_add_test(systemd_unit_test SOURCES systemd_unit_test.cpp LABELS unit)
 add_dependencies(systemd_unit_test stage_planner)  # verify needs the ExecStart binary
+stage_add_test(mission_config_test SOURCES mission_config_test.cpp LIBS stage::app LABELS unit)
+# The --stats-out JSON is parsed back with nlohmann-json (test only).
+find_package(nlohmann_json QUIET)
+if(TARGET nlohmann_json::nlohmann_json)
+  stage_add_test(run_stats_test SOURCES run_stats_test.cpp
+                 LIBS stage::app nlohmann_json::nlohmann_json LABELS unit)
+endif()

@@ -49,9 +49,51 @@ TEST(CommandLine, UnknownArgumentAndRepeatedConfigAreErrors) {
   EXPECT_THAT(parse({"--config", "a", "--config", "b"}).error, HasSubstr("more than once"));
 }
 
+TEST(CommandLine, RouteSetAndStatsOutAreParsedInEitherForm) {
+  const auto r = parse({"--config", "a.yaml", "--route", "r.yaml", "--set", "planner.checkpoint_path=/tmp/x/map.ckpt",
+                        "--set=planner.resume_from_checkpoint=false", "--stats-out=/tmp/s.json",
+                        "--set", "robot.name=a=b"});
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_EQ(r.command.route_path, "r.yaml");
+  EXPECT_EQ(r.command.stats_out_path, "/tmp/s.json");
+  ASSERT_EQ(r.command.overrides.size(), 3u);
+  EXPECT_EQ(r.command.overrides[0].key, "planner.checkpoint_path");
+  EXPECT_EQ(r.command.overrides[0].value, "/tmp/x/map.ckpt");
+  EXPECT_EQ(r.command.overrides[1].key, "planner.resume_from_checkpoint");
+  EXPECT_EQ(r.command.overrides[1].value, "false");
+  // Only the first '=' splits: values may contain '='.
+  EXPECT_EQ(r.command.overrides[2].value, "a=b");
+  EXPECT_FALSE(r.command.overrides[0].literal);
+}
+
+TEST(CommandLine, RouteBecomesTwoLiteralOverridesAfterTheSetOnes) {
+  const auto r = parse({"--config", "a.yaml", "--set", "planner.mission.route_file=x.yaml", "--route", "r.yaml"});
+  ASSERT_TRUE(r.ok) << r.error;
+  const auto all = r.command.config_overrides("/abs/r.yaml");
+  ASSERT_EQ(all.size(), 3u);
+  EXPECT_EQ(all[1].key, "planner.mission.type");
+  EXPECT_EQ(all[1].value, "route");
+  EXPECT_EQ(all[2].key, "planner.mission.route_file");
+  EXPECT_EQ(all[2].value, "/abs/r.yaml");
+  EXPECT_TRUE(all[2].literal);
+  EXPECT_EQ(parse({"--config", "a.yaml"}).command.config_overrides("").size(), 0u);
+}
+
+TEST(CommandLine, BadRouteSetAndStatsOutArgumentsAreErrors) {
+  EXPECT_THAT(parse({"--config", "a", "--route"}).error, HasSubstr("--route needs a route file"));
+  EXPECT_THAT(parse({"--config", "a", "--route", "x", "--route", "y"}).error, HasSubstr("more than once"));
+  EXPECT_THAT(parse({"--config", "a", "--stats-out="}).error, HasSubstr("--stats-out needs a file name"));
+  EXPECT_THAT(parse({"--config", "a", "--stats-out", "x", "--stats-out", "y"}).error, HasSubstr("more than once"));
+  EXPECT_THAT(parse({"--config", "a", "--set", "robot.name"}).error, HasSubstr("expected key.path=value"));
+  EXPECT_THAT(parse({"--config", "a", "--set", "=3"}).error, HasSubstr("the key is empty"));
+  EXPECT_THAT(parse({"--config", "a", "--set"}).error, HasSubstr("--set needs key.path=value"));
+  EXPECT_THAT(parse({"--config", "a", "--routes", "x"}).error, HasSubstr("unknown argument '--routes'"));
+}
+
 TEST(CommandLine, UsageNamesEveryOptionAndExitCode) {
   const std::string u = usage_text();
-  for (const char* s : {"--config", "--check", "--version", "--help", "0 ok", "1 runtime", "2 usage"}) {
+  for (const char* s : {"--config", "--route", "--set", "--stats-out", "--check", "--version", "--help",
+                        "0 ok", "1 runtime", "2 usage"}) {
     EXPECT_THAT(u, HasSubstr(s));
   }
 }

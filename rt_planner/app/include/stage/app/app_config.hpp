@@ -128,9 +128,25 @@ void read_config(core::config::Node& node, LoggingOptions& out);
 /// longer than a liveness deadline).
 void read_config(core::config::Node& node, AppConfig& out);
 
+/// One `--set key.path=value` of the command line: `value` replaces (or adds)
+/// the key in the file's YAML tree before validation. `key` is a dotted path
+/// of mapping keys; a part may index an existing list element
+/// (`threads[2].period_ms`). `value` is parsed as YAML (numbers, booleans,
+/// strings, flow lists and maps) unless `literal` is set (a plain string,
+/// e.g. a file name).
+struct ConfigOverride {
+  std::string key;
+  std::string value;
+  bool literal = false;
+};
+
 /// Loads and validates a file; throws core::config::ConfigError with every
-/// problem ("FILE: key.path: message", one per line).
-AppConfig load_app_config(const std::string& path);
+/// problem ("FILE: key.path: message", one per line). `overrides` are applied
+/// to the YAML tree first, in order; an override that cannot be applied (a
+/// path through a scalar, an index past a list's end, a value that is not
+/// YAML) is reported as "FILE: --set KEY: message". A relative
+/// planner.mission.route_file is resolved against the file's directory.
+AppConfig load_app_config(const std::string& path, const std::vector<ConfigOverride>& overrides = {});
 
 std::string_view to_string(RobotType type) noexcept;
 std::string_view to_string(PlanningSpace space) noexcept;

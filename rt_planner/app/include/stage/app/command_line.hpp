@@ -1,4 +1,8 @@
 // stage_planner's command line: --config FILE (required to run or check),
+// --route FILE (run the route mission on FILE: the same as
+// planner.mission {type: route, route_file: FILE}), --set key.path=value
+// (repeatable; applied to the config's YAML tree before validation),
+// --stats-out FILE (one JSON object of run statistics written at stop),
 // --check, --version, --help. Exit codes: kExitOk, kExitRuntime, kExitUsage.
 // Pure: parses the given arguments. Not real-time safe.
 #pragma once
@@ -6,6 +10,9 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <vector>
+
+#include "stage/app/app_config.hpp"
 
 namespace stage::app {
 
@@ -18,6 +25,17 @@ enum class Action { kRun, kCheck, kVersion, kHelp };
 struct CommandLine {
   Action action = Action::kRun;
   std::string config_path;
+  /// --route FILE, as given (main makes it absolute); empty: none.
+  std::string route_path;
+  /// --set key=value, in command-line order.
+  std::vector<ConfigOverride> overrides;
+  /// --stats-out FILE; empty: none.
+  std::string stats_out_path;
+
+  /// Every override for load_app_config: the --set ones, then the two that
+  /// --route stands for (planner.mission.type and .route_file), so --route
+  /// wins over a --set of the same keys. `route_file` is the path to use.
+  std::vector<ConfigOverride> config_overrides(const std::string& route_file) const;
 };
 
 struct ParseResult {

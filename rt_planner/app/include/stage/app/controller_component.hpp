@@ -6,7 +6,8 @@
 // (firmware_iface PlannerTx). Present when the config has `control:` (and
 // `firmware:`). Until the planner produces segments, the segment box stays
 // empty: the supervisor holds the robot still (zero command) while the base
-// sees a live planner heartbeat.
+// sees a live planner heartbeat. With a mission (planner.mission), the
+// planner thread writes the mission's segments into segment_box().
 // Not real-time safe itself (main thread); the thread body is.
 #pragma once
 
@@ -48,6 +49,17 @@ class ControllerComponent final : public Component {
     std::atomic<std::uint64_t> frames_sent{0};
     std::atomic<std::uint64_t> send_failures{0};
   };
+
+  /// What stage_planner --stats-out reports about this thread. Call after
+  /// join() (the supervisor mode is the thread's own, not synchronised).
+  struct RunStats {
+    control::LoopCounters counters{};
+    control::SupervisorMode supervisor_mode = control::SupervisorMode::kIdle;
+    core::LatencyHistogram::Summary tick{};
+    std::uint64_t frames_sent = 0;
+    std::uint64_t send_failures = 0;
+  };
+  RunStats run_stats() const;
 
  private:
   control::ControlConfig config_;

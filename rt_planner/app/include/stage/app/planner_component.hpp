@@ -14,9 +14,23 @@
 // With `firmware`, the whole scan is placed with the latest base state (one
 // pose per scan, no deskew): a pose history to interpolate per point over the
 // sweep (WorldModel::integrate with two poses) is the next step.
+//
+// Mission (`planner.mission`, docs/mission.md): every iteration, scan or no
+// scan (the update never waits for one), the thread reads the robot's
+// position from fw_rx's state box and runs the route mission
+// (rt_planner/explore RouteMission); the segments it writes go to the
+// controller's segment box (set_mission; without a controller the mission
+// still runs and is reported). Mission state changes are logged (info;
+// each waypoint reached at debug level) from this thread, which is not a
+// real-time thread. Each iteration that took a
+// scan is timed (from taking the scan to the end of the mission update) into
+// a LatencyHistogram; the thread samples its CPU time
+// (CLOCK_THREAD_CPUTIME_ID) when it ends. run_stats() is for after join().
 #pragma once
 
+#include <atomic>
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -24,12 +38,17 @@
 #include <Eigen/Geometry>
 
 #include "stage/app/component.hpp"
+#include "stage/app/controller_component.hpp"
 #include "stage/app/firmware_component.hpp"
 #include "stage/app/lidar_component.hpp"
 #include "stage/app/log.hpp"
 #include "stage/app/planner_options.hpp"
+#include "stage/control/types.hpp"
 #include "stage/core/config.hpp"
+#include "stage/core/latency_histogram.hpp"
 #include "stage/core/rt_thread.hpp"
+#include "stage/explore/route.hpp"
+#include "stage/explore/route_mission.hpp"
 #include "stage/fw/base_link.hpp"
 #include "stage/map/map_config.hpp"
 #include "stage/map/scan_view.hpp"
@@ -47,8 +66,14 @@ class PlannerComponent final : public Component {
                    const FirmwareComponent* firmware, const Logger& log);
   ~PlannerComponent() override;
 
+  /// Before start(): the route of planner.mission (options from
+  /// PlannerOptions::mission) and the controller that follows its segments
+  /// (null: no controller; the mission still runs).
+  void set_mission(explore::Route route, ControllerComponent* controller);
+
   std::string_view name() const noexcept override { return "planner"; }
-  /// Builds the world model (may throw), resumes from the checkpoint, starts "planner".
+  /// Builds the world model and the mission (may throw), resumes from the
+  /// checkpoint, starts "planner".
   void start(ThreadLauncher& launcher) override;
   void request_stop() noexcept override;
   /// Joins the thread, integrates the scans lidar_rx flushed on stop (the App
@@ -62,7 +87,26 @@ class PlannerComponent final : public Component {
     std::uint64_t points_dropped = 0;  ///< beyond the conversion buffer
     std::uint64_t checkpoints_written = 0;
     std::uint64_t checkpoint_failures = 0;
+    std::uint64_t iterations = 0;        ///< passes of the planner loop
+    std::uint64_t mission_no_state = 0;  ///< mission updates skipped: no fresh robot state
+    std::uint64_t segments_written = 0;  ///< segments (new or re-stamped) written to the controller
   };
+
+  /// What stage_planner --stats-out reports about this thread. Call after join().
+  struct RunStats {
+    Counters counters{};
+    core::LatencyHistogram::Summary latency{};  ///< iterations with a scan
+    double cpu_s = 0.0;                         ///< the thread's CPU time at its end
+    bool has_mission = false;
+    explore::MissionState mission_state = explore::MissionState::kIdle;
+    std::size_t waypoints_reached = 0;
+    std::size_t route_waypoints = 0;
+    double remaining_m = 0.0;
+    std::uint64_t segments_issued = 0;
+    std::uint64_t map_nodes = 0;
+    std::uint64_t frontiers = 0;
+  };
+  RunStats run_stats() const;
 
  private:
   void run(std::stop_token stop, Heartbeat alive);
@@ -70,6 +114,8 @@ class PlannerComponent final : public Component {
   /// consumer only (the planner thread, or join() after it ended).
   bool take_scans(const Heartbeat* alive) noexcept;
   void integrate(const velodyne::Scan& scan) noexcept;
+  /// One mission update at `now` (no-op without a mission).
+  void run_mission(core::Time now);
   void checkpoint();
 
   PlannerOptions options_;
@@ -84,6 +130,15 @@ class PlannerComponent final : public Component {
   Eigen::Isometry3d fixed_pose_ = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d mount_ = Eigen::Isometry3d::Identity();
   Counters counters_{};
+  std::optional<explore::Route> route_{};
+  ControllerComponent* controller_ = nullptr;
+  std::unique_ptr<explore::RouteMission> mission_;
+  explore::MissionState logged_state_ = explore::MissionState::kIdle;
+  std::size_t logged_reached_ = 0;
+  core::Time mission_start_{};
+  control::PathSegment segment_{};
+  core::LatencyHistogram latency_;
+  std::atomic<std::int64_t> cpu_ns_{0};
   core::RtThread thread_;
   bool started_ = false;
 };

@@ -1,14 +1,18 @@
 // Options of the planner thread (`planner:` section): where the robot's pose
-// comes from, the lidar's mounting, map checkpoints. See planner_component.hpp.
+// comes from, the lidar's mounting, map checkpoints, the mission
+// (`planner.mission`, docs/mission.md). See planner_component.hpp.
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
+#include <string_view>
 
 #include <Eigen/Geometry>
 
 #include "stage/core/config.hpp"
 #include "stage/core/time.hpp"
+#include "stage/explore/route_mission.hpp"
 
 namespace stage::app {
 
@@ -25,6 +29,23 @@ struct PoseOptions {
 
 enum class PoseSource : std::uint8_t { kFirmware, kFixed };
 
+/// The mission modes of rt_planner/explore; `route` is the first one.
+enum class MissionType : std::uint8_t { kRoute };
+
+/// `planner.mission` section: {type: route, route_file: PATH, <route mission
+/// options>} (docs/mission.md).
+struct MissionOptions {
+  MissionType type = MissionType::kRoute;
+  /// Route file (docs/mission.md); a relative path is relative to the
+  /// config file's directory (load_app_config resolves it). May be empty in
+  /// the file when the route comes from --route (stage_planner refuses to
+  /// run a mission without one).
+  std::string route_file{};
+  /// goal_tolerance_m, pass_radius_m, window_waypoints, restamp_period_ms,
+  /// stall_timeout_s; `planar` is set from robot.type.
+  explore::RouteMissionOptions options{};
+};
+
 /// `planner:` section.
 struct PlannerOptions {
   PoseSource pose_source = PoseSource::kFirmware;
@@ -40,11 +61,17 @@ struct PlannerOptions {
   /// Load checkpoint_path at start when it exists (a restarted service
   /// resumes the mission's map).
   bool resume_from_checkpoint = true;
-  /// How often the thread looks for a finished scan [ms].
+  /// How often the thread looks for a finished scan (and runs the mission
+  /// update when none came) [ms].
   core::Duration scan_poll = core::from_ms(5);
+  /// Present: the planner thread runs this mission (`planner.mission`).
+  std::optional<MissionOptions> mission{};
 };
 
 void read_config(core::config::Node& node, PoseOptions& out);
+void read_config(core::config::Node& node, MissionOptions& out);
 void read_config(core::config::Node& node, PlannerOptions& out);
+
+std::string_view to_string(MissionType type) noexcept;
 
 }  // namespace stage::app

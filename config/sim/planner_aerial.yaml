@@ -1,0 +1,87 @@
+# Simulation / hardware-in-the-loop profile, aerial variant of
+# config/sim/planner.yaml (stage_sim's cave scenario uses it): an aerial
+# robot planning in 3D, the controller's aerial model, a taller map window.
+# The planner runs on a developer machine or CI next to stage_sim, with no
+# real-time scheduling (every thread SCHED_OTHER, no pinning, no mlockall),
+# so it needs no privileges. Same loopback ports as config/sim/planner.yaml:
+# run one of the two at a time.
+# Component sections with loopback endpoints join this file as the
+# components are built.
+# Keys, units, ranges and defaults: docs/configuration.md.
+robot:
+  name: sim_aerial
+  type: aerial
+  radius_m: 0.40
+  height_m: 0.30
+
+threads:
+  - {name: fw_rx,      policy: other, period_ms: 10,  liveness_deadline_ms: 200}
+  - {name: lidar_rx,   policy: other, period_ms: 50,  liveness_deadline_ms: 500}
+  - {name: controller, policy: other, period_ms: 20,  liveness_deadline_ms: 200}
+  - {name: depth,      policy: other, period_ms: 100, liveness_deadline_ms: 1000}
+  - {name: planner,    policy: other, period_ms: 500, liveness_deadline_ms: 3000}
+  - {name: telemetry,  policy: other, period_ms: 200, liveness_deadline_ms: 1000}
+
+process:
+  mlockall: false
+  require_rt: false
+  supervisor_period_ms: 50
+  watchdog: true
+  startup_grace_ms: 2000
+
+logging:
+  level: info
+
+# VLP-16 packets from stage_sim or `stage_pcap replay --to 127.0.0.1` on
+# loopback (docs/velodyne.md). Any source is accepted: the simulator and the
+# replay tool send from loopback addresses.
+lidar:
+  model: vlp16
+  convention: ros
+  network:
+    bind_address: 127.0.0.1
+    data_port: 2368
+    position_port: 8308
+    rcvbuf_bytes: 16777216
+    poll_timeout_ms: 100
+
+# The base firmware is stage_sim's base simulator, over the UDP CAN tunnel
+# (docs/firmware_protocol.md).
+firmware:
+  transport: udp_tunnel
+  udp:
+    bind_host: 127.0.0.1
+    bind_port: 47800
+    peer_host: 127.0.0.1
+    peer_port: 47801
+  heartbeat_timeout_ms: 300
+  state_timeout_ms: 100
+
+# World model (docs/world_model.md); the planner thread integrates every scan
+# with the pose the simulated base reports (planner.pose_source: firmware).
+map:
+  resolution_m: 0.2
+  max_hit_range_m: 60.0
+  max_free_range_m: 30.0
+  window_x_m: 30.0
+  window_y_m: 30.0
+  window_z_m: 16.0       # 3D planning: caves and shafts are tall
+  robot_radius_m: 0.45
+  max_memory_mb: 512
+
+planner:
+  pose_source: firmware
+  sensor_mount: {x_m: 0.0, y_m: 0.0, z_m: 0.15}
+  max_state_age_ms: 200
+
+# The controller follows the mission's segments through the simulated base.
+# The mission: stage_sim passes `--route FILE` (docs/mission.md), the same as
+#   planner.mission: {type: route, route_file: FILE}
+control:
+  robot_type: aerial
+  rate_hz: 50
+  horizon_steps: 20
+  step_s: 0.1
+  limits: {v_max_mps: 1.5, vz_max_mps: 0.5, yaw_rate_max_radps: 1.0,
+           a_max_mps2: 1.5, yaw_acc_max_radps2: 2.0}
+  path: {cruise_speed_mps: 1.2, a_lat_max_mps2: 1.0, a_dec_mps2: 0.8}

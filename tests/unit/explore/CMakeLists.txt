@@ -1,0 +1,8 @@
+# Unit tests of rt_planner/explore: route files and the route mission
+# (kinematic fake robot, allocation guard), and the mission with the real
+# controller in the loop (lockstep, simulated time).
+stage_add_test(route_test SOURCES route_test.cpp LIBS stage::explore LABELS unit)
+stage_add_test(route_mission_test SOURCES route_mission_test.cpp
+               LIBS stage::explore stage::alloc_guard LABELS unit)
+stage_add_test(route_mission_closed_loop_test SOURCES route_mission_closed_loop_test.cpp
+               LIBS stage::explore stage::control LABELS unit)
