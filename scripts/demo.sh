@@ -1,16 +1,24 @@
 #!/usr/bin/env bash
 # demo.sh BUILD_DIR: the most complete run of stage_planner there is today.
 #
-# The simulator (stage_sim) and the exploration planner are not part of the
-# build yet, so this demo runs the most complete chain there is: the real
-# VLP-16 capture (../shared/data/velodyne) summarised and decoded by
-# stage_pcap, every shipped robot profile validated with --check, a broken
-# profile rejected with every problem listed, then the real stage_planner
-# process on config/sim/replay.yaml (the sensor on a fixed rig) under a stand-in for systemd (a python3
-# notify socket: READY=1, STATUS=, WATCHDOG=1) while stage_pcap replays the
-# capture into its lidar_rx thread over loopback at the recorded speed;
-# SIGTERM, orderly stop, the receiver's counters and the exit code.
-# Outputs in BUILD_DIR/demo/: demo.log, capture_info.json, frames_veloview.txt.
+# The exploration planner (STAGE local/global graphs) is not built yet; the
+# mission is a waypoint route. The demo: the real VLP-16 capture
+# (../shared/data/velodyne) summarised and decoded by stage_pcap, every
+# shipped robot profile validated with --check, a broken profile rejected
+# with every problem listed, the real stage_planner process on
+# config/sim/replay.yaml under a stand-in for systemd (a python3 notify
+# socket: READY=1, STATUS=, WATCHDOG=1) while stage_pcap replays the capture
+# into its lidar_rx thread; then the main job: stage_sim runs the
+# corridor_door scenario in hil mode against a separate stage_planner
+# process (VLP-16 packets over UDP, the base firmware over the UDP CAN
+# tunnel, depth frames over UDP), the robot walks the route through
+# stage_planner's controller, the door closes behind it, and the run's
+# report and pictures are written; the packets it sent are recorded as a
+# pcap and summarised by stage_pcap.
+# Outputs in BUILD_DIR/demo/: demo.log, capture_info.json, frames_veloview.txt,
+# sim_corridor_door/ (report.json, map_topdown.png, explored_volume.png,
+# route.yaml, planner_stats.json, stage_planner.log, planner_map.ckpt,
+# corridor_door.pcap, corridor_door_pcap_info.json).
 set -euo pipefail
 
 BUILD_DIR=${1:-build/release}
@@ -29,9 +37,9 @@ LOG="$OUT/demo.log"
 exec > >(tee "$LOG") 2>&1
 
 echo "== stage_planner demo ($("$BIN" --version)) =="
-echo "Not built yet: stage_sim and the exploration planner, so no exploration runs here."
-echo "Shown instead: the real VLP-16 capture decoded, config validation, and the service"
-echo "lifecycle with the capture replayed into stage_planner's lidar_rx (sd_notify, watchdog, stop)."
+echo "Not built yet: the STAGE exploration planner; the mission is a waypoint route."
+echo "Shown: the real VLP-16 capture decoded, config validation, the service lifecycle with the"
+echo "capture replayed into lidar_rx, and a hardware-in-the-loop run of the corridor_door scenario."
 echo
 
 echo "== 0. the real VLP-16 capture (stage_pcap info / frames --convention veloview) =="
@@ -47,7 +55,9 @@ while IFS= read -r f; do
   if "$BIN" --config "$f" --check; then :; else
     echo "demo: $f is INVALID"; status=1
   fi
-done < <(find "$ROOT/config" -name '*.yaml' | sort)
+done < <(find "$ROOT/config" -name '*.yaml' | sort | while read -r f; do
+  # stage_sim scenarios and route files are not robot profiles (stage_sim checks them).
+  grep -qE '^(scenario|waypoints):' "$f" || echo "$f"; done)
 echo
 
 echo "== 2. a broken profile: every problem at once, exit code 2 =="
@@ -125,7 +135,40 @@ PY
 run=$?
 set -e
 echo
-if [ "$status" -eq 0 ] && [ "$run" -eq 0 ] && [ "$code" -eq 2 ]; then
+
+echo "== 4. hardware in the loop: stage_sim --scenario config/sim/corridor_door.yaml --mode hil =="
+SIM_OUT="$OUT/sim_corridor_door"
+rm -rf "$SIM_OUT"
+set +e
+"$BUILD_DIR/bin/stage_sim" --scenario "$ROOT/config/sim/corridor_door.yaml" --mode hil \
+  --report "$SIM_OUT" --pcap "$SIM_OUT/corridor_door.pcap" --planner "$BIN"
+sim=$?
+set -e
+echo "stage_sim exit code: $sim (0 = route completed, no collision)"
+if [ -f "$SIM_OUT/corridor_door.pcap" ]; then
+  echo "the packets stage_sim sent, recorded (stage_pcap info; replay them with stage_pcap replay):"
+  "$PCAP_TOOL" info "$SIM_OUT/corridor_door.pcap" | tee "$SIM_OUT/corridor_door_pcap_info.json"
+  echo
+fi
+if [ -f "$SIM_OUT/report.json" ]; then
+  python3 - "$SIM_OUT/report.json" <<'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+print(f"report: mission {r['mission_state']}, {r['sim_time_s']:.1f} s, {r['distance_m']:.1f} m, "
+      f"explored {r['explored_volume_m3']:.1f} of {r['reachable_volume_m3']:.1f} m3 reachable "
+      f"(coverage {100 * r['coverage']:.1f} %), collisions {len(r['collisions'])}, "
+      f"planner latency p50/p99/max {r['planner_latency_ms']['p50']:.2f}/"
+      f"{r['planner_latency_ms']['p99']:.2f}/{r['planner_latency_ms']['max']:.2f} ms, "
+      f"planner CPU {r['planner_cpu_s']:.2f} s")
+for e in r['events']:
+    react = e.get('reaction_s')
+    react = f"{react:.2f} s" if isinstance(react, (int, float)) else "not seen"
+    print(f"event: {e['name']} ({e['action']}) at {e['t_s']:.1f} s, map reaction {react}")
+PY
+  echo "pictures: $SIM_OUT/map_topdown.png $SIM_OUT/explored_volume.png"
+fi
+echo
+if [ "$status" -eq 0 ] && [ "$run" -eq 0 ] && [ "$code" -eq 2 ] && [ "$sim" -eq 0 ]; then
   echo "demo: OK (log: $LOG)"
 else
   echo "demo: FAILED (log: $LOG)"

@@ -1,0 +1,48 @@
+# stage_sim scenario (docs/simulator.md "Scenarios"): a legged robot in a real
+# building, the OctoMap of building 079 (University of Freiburg, 0.08 m,
+# ../shared/data/worlds/geb079.bt): along the main corridor and back. The
+# map's rooms have no scanned floor, so a legged robot walks the corridor
+# only (route checked on the ground truth: a 0.3 m body fits along y = 0
+# from x = -5.75 to 28 m).
+scenario:
+  name: geb079
+  robot: legged
+  planner_config: planner.yaml
+  seed: 1
+  time_limit_s: 200
+
+world:
+  file: ../../../shared/data/worlds/geb079.bt
+
+start: {x_m: -4.0, y_m: 0.0, z_m: 0.5, yaw_deg: 0}
+
+route:
+  goal_tolerance_m: 0.6
+  waypoints:
+    - {x_m: -4.0, y_m: 0.0}
+    - {x_m: 5.0, y_m: 0.0}
+    - {x_m: 15.0, y_m: 0.0}
+    - {x_m: 26.0, y_m: 0.0}
+    - {x_m: 15.0, y_m: 0.0}
+    - {x_m: 6.0, y_m: 0.0}
+
+lidar:
+  rpm: 600
+  range_noise_sigma_m: 0.01
+  dropout_probability: 0.01
+
+robot_model: {radius_m: 0.3, body_height_m: 0.6, step_height_m: 0.25}
+
+scene:
+  events:
+    # A rockfall in the corridor behind the robot: armed when the robot has
+    # reached the corridor's far end, fired once it has walked back more than
+    # 9 m from the place; the lidar still sees it down the corridor.
+    - name: corridor_rockfall
+      action: rockfall
+      min_m: [24.0, -0.9, -0.3]
+      max_m: [24.6, 0.9, 1.5]
+      after_robot_in_min_m: [25.0, -1.0, -1.0]
+      after_robot_in_max_m: [27.0, 1.0, 2.0]
+      when_hidden: true
+      hidden_distance_m: 9.0

@@ -1,0 +1,107 @@
+// stage_sim lockstep: the planner's components (driver, world model, route
+// mission, NMPC + supervisor, firmware link) against the simulated site on a
+// simulated clock. A short corridor_door run: the route is completed through
+// the real controller, the map built from the simulated packets explores the
+// corridor, the door closes behind the robot and the map shows it; two runs
+// with the same seed give the same report (timing figures aside).
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "modes.hpp"
+#include "scenario.hpp"
+
+namespace stage::sim_tool {
+namespace {
+
+const std::string kSimDir = std::string(STAGE_SOURCE_DIR) + "/config/sim";
+
+std::string scenario_file() {
+  const auto dir = std::filesystem::temp_directory_path() / "stage_sim_lockstep_test";
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "short_corridor.yaml").string();
+  // A 10 m corridor (door at x = 10..10.4), a room behind it; the door
+  // closes once the robot is in the room and 3 m from the door, then the
+  // robot comes back to look at it.
+  std::ofstream(path) << "scenario:\n"
+                         "  name: short_corridor\n"
+                         "  robot: legged\n"
+                         "  planner_config: " << kSimDir << "/planner.yaml\n"
+                         "  time_limit_s: 60\n"
+                         "world:\n"
+                         "  generate: {type: corridor_door, seed: 4, resolution_m: 0.2, length_m: 10}\n"
+                         "route:\n"
+                         "  goal_tolerance_m: 0.6\n"
+                         "  waypoints:\n"
+                         "    - {x_m: 1.5, y_m: 0}\n"
+                         "    - {x_m: 9.0, y_m: 0}\n"
+                         "    - {x_m: 11.5, y_m: 0}\n"
+                         "    - {x_m: 14.0, y_m: 0}\n"
+                         "    - {x_m: 11.6, y_m: 0}\n"
+                         "lidar: {rpm: 600, range_noise_sigma_m: 0.01, dropout_probability: 0.01}\n"
+                         "scene:\n"
+                         "  events:\n"
+                         "    - {name: door_closes, action: close_region, region: door,\n"
+                         "       after_robot_in_min_m: [10.8, -4, -1], after_robot_in_max_m: [20, 4, 3],\n"
+                         "       when_hidden: true, hidden_distance_m: 3.0}\n";
+  return path;
+}
+
+RunResult run(std::uint64_t seed) {
+  const Scenario sc = load_scenario(scenario_file());
+  RunOptions o;
+  o.seed = seed;
+  o.time_limit = sc.time_limit;
+  o.quiet = true;
+  std::ostringstream sink;
+  return run_lockstep(sc, o, sink);
+}
+
+TEST(Lockstep, ShortCorridorRunCompletesTheRouteAndMapsTheClosedDoor) {
+  const RunResult r = run(7);
+  EXPECT_EQ(r.outcome, RunOutcome::kComplete) << r.report.mission_state;
+  EXPECT_TRUE(r.report.collisions.empty());
+  EXPECT_GT(r.report.distance_m, 14.0);
+  EXPECT_GT(r.report.explored_volume_m3, 20.0);
+  EXPECT_GT(r.report.coverage, 0.2);
+  EXPECT_LE(r.report.coverage, 1.0);
+  EXPECT_GT(r.report.reachable_volume_m3, r.report.explored_volume_m3 * 0.5);
+  ASSERT_EQ(r.report.events.size(), 1U);
+  EXPECT_EQ(r.report.events[0].name, "door_closes");
+  ASSERT_TRUE(r.report.events[0].reaction_s.has_value()) << "the map never showed the closed door";
+  EXPECT_GE(*r.report.events[0].reaction_s, 0.0);
+  ASSERT_GE(r.report.series.size(), 5U);
+  for (std::size_t i = 1; i < r.report.series.size(); ++i) {
+    EXPECT_GE(r.report.series[i].explored_volume_m3, r.report.series[i - 1].explored_volume_m3);
+  }
+  EXPECT_GT(r.report.extra["planner"]["scans_integrated"].get<std::uint64_t>(), 50U);
+  EXPECT_EQ(r.report.extra["lidar"]["decode_errors"].get<std::uint64_t>(), 0U);
+  EXPECT_EQ(r.report.extra["base"]["frames_rejected"].get<std::uint64_t>(), 0U);
+}
+
+TEST(Lockstep, RunsWithTheSameSeedAreIdentical) {
+  const RunResult a = run(11);
+  const RunResult b = run(11);
+  EXPECT_EQ(a.outcome, b.outcome);
+  EXPECT_EQ(a.report.sim_time_s, b.report.sim_time_s);
+  EXPECT_EQ(a.report.distance_m, b.report.distance_m);
+  EXPECT_EQ(a.report.explored_volume_m3, b.report.explored_volume_m3);
+  EXPECT_EQ(a.report.coverage, b.report.coverage);
+  ASSERT_EQ(a.report.series.size(), b.report.series.size());
+  for (std::size_t i = 0; i < a.report.series.size(); ++i) {
+    EXPECT_EQ(a.report.series[i].t_s, b.report.series[i].t_s);
+    EXPECT_EQ(a.report.series[i].explored_volume_m3, b.report.series[i].explored_volume_m3);
+    EXPECT_EQ(a.report.series[i].distance_m, b.report.series[i].distance_m);
+  }
+  ASSERT_EQ(a.report.events.size(), b.report.events.size());
+  for (std::size_t i = 0; i < a.report.events.size(); ++i) {
+    EXPECT_EQ(a.report.events[i].t_s, b.report.events[i].t_s);
+    EXPECT_EQ(a.report.events[i].reaction_s, b.report.events[i].reaction_s);
+  }
+  EXPECT_EQ(a.report.extra.dump(), b.report.extra.dump());
+}
+
+}  // namespace
+}  // namespace stage::sim_tool

@@ -1,0 +1,302 @@
+// stage_sim lockstep mode (see modes.hpp).
+#include <time.h>
+
+#include <chrono>
+#include <cmath>
+#include <ostream>
+
+#include "modes.hpp"
+#include "plant.hpp"
+#include "stage/control/controller_loop.hpp"
+#include "stage/core/latency_histogram.hpp"
+#include "stage/explore/route_mission.hpp"
+#include "stage/fw/base_link.hpp"
+#include "stage/fw/in_process_bus.hpp"
+#include "stage/fw/planner_tx.hpp"
+#include "stage/map/world_model.hpp"
+#include "stage/velodyne/decoder.hpp"
+#include "stage/velodyne/scan_assembler.hpp"
+#include "stage/velodyne/time_sync.hpp"
+
+namespace stage::sim_tool {
+
+namespace {
+
+double thread_cpu_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+Eigen::Isometry3d base_pose(const fw::RobotState& s) {
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.translation() = Eigen::Vector3d(s.x_m, s.y_m, s.z_m);
+  t.linear() = Eigen::AngleAxisd(s.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  return t;
+}
+
+}  // namespace
+
+explore::Route to_mission_route(const Route& route) {
+  explore::Route r;
+  for (const auto& w : route.waypoints_m) {
+    explore::RouteWaypoint rw;
+    rw.position_m = w;
+    r.waypoints.push_back(rw);
+  }
+  return r;
+}
+
+explore::RouteMissionOptions mission_options(const Scenario& s) {
+  explore::RouteMissionOptions o;
+  if (s.planner.planner && s.planner.planner->mission) o = s.planner.planner->mission->options;
+  o.planar = s.robot == RobotKind::kLegged;
+  return o;
+}
+
+RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostream& out) {
+  const app::AppConfig& cfg = sc.planner;
+  // Simulated clock: any fixed origin; the run is a pure function of the seed.
+  const core::Time t0{std::chrono::seconds(1000)};
+  Plant plant(sc, options.seed, t0);
+  RunRecorder rec(sc, plant, "lockstep", options, t0, out);
+  if (!options.report_dir.empty()) {
+    make_dirs(options.report_dir);
+    write_route_file(plant.route(), options.report_dir + "/route.yaml");
+  }
+
+  // Planner side, as stage_planner's threads build it.
+  fw::InProcessCanBus bus;  // a: planner (fw_rx + controller), b: base firmware
+  fw::BaseLink link(*cfg.firmware);
+  fw::PlannerTx tx(*cfg.firmware);
+  control::ControllerLoop controller(*cfg.control);
+  map::WorldModel world(*cfg.map);
+  const velodyne::DriverConfig& drv = *cfg.lidar;
+  const velodyne::Decoder decoder(drv.decoder);
+  velodyne::DeviceTimeMapper time_map(drv.time);
+  core::Pool<velodyne::Scan> pool = velodyne::make_scan_pool(drv.scan);
+  velodyne::PooledScanSink<8>::Queue scans;
+  velodyne::PooledScanSink<8> sink(pool, scans);
+  velodyne::ScanAssembler assembler(drv.scan, sink, velodyne::cut_rule_for(drv.decoder.convention));
+  velodyne::PacketPoints packet{};
+  std::vector<map::PointXYZT> points(drv.scan.max_points_per_scan);
+  explore::RouteMission mission(to_mission_route(plant.route()), mission_options(sc));
+  control::PathSegment segment{};
+  bool have_segment = false;
+  const Eigen::Isometry3d mount = cfg.planner->sensor_mount.to_isometry();
+
+  core::LatencyHistogram planner_latency;
+  double planner_cpu_s = 0.0;
+  std::uint64_t scans_integrated = 0, scans_no_pose = 0, packets = 0, decode_errors = 0;
+
+  std::vector<sim::SimPacket> sim_packets(64);
+  std::array<fw::CanFrame, 32> frames{};
+  control::PathSegment ctl_segment{};
+  fw::LinkStatus link_status{};
+  control::RobotState ctl_state{};
+  bool have_state = false;
+  const core::Duration ctl_period = controller.period();
+  core::Time next_control = t0 + ctl_period;
+  const core::Duration mission_period = core::from_ms(100);
+  core::Time next_mission = t0;
+  const core::Time end = t0 + options.time_limit;
+  RunOutcome outcome = RunOutcome::kRunning;
+  core::Time now = t0;
+  std::uint64_t seq = 0;
+  control::SupervisorMode last_mode = control::SupervisorMode::kIdle;
+  control::TransitionReason last_reason = control::TransitionReason::kNone;
+
+  auto planner_iteration = [&](core::Time at, const velodyne::Scan* scan) {
+    const auto w0 = std::chrono::steady_clock::now();
+    const double c0 = thread_cpu_s();
+    if (scan != nullptr) {
+      std::size_t n = 0;
+      for (const velodyne::Point& p : scan->points()) {
+        if (n == points.size()) break;
+        points[n++] = {p.x_m, p.y_m, p.z_m, p.time_offset_ns};
+      }
+      const map::ScanView view{std::span<const map::PointXYZT>(points.data(), n),
+                               scan->stamp_start, scan->stamp_end};
+      const fw::RobotState& s = link.latest_state();
+      if (s.valid && s.pose_valid && scan->stamp_end - s.stamp <= cfg.planner->max_state_age) {
+        if (world.integrate(view, base_pose(s) * mount).ok) ++scans_integrated;
+      } else {
+        ++scans_no_pose;
+      }
+    }
+    const fw::RobotState& s = link.latest_state();
+    if (s.valid && s.pose_valid) {
+      if (mission.update(at, Eigen::Vector3d(s.x_m, s.y_m, s.z_m), segment)) have_segment = true;
+    }
+    planner_cpu_s += thread_cpu_s() - c0;
+    planner_latency.record(std::chrono::duration_cast<core::Duration>(
+        std::chrono::steady_clock::now() - w0));
+  };
+
+  while (outcome == RunOutcome::kRunning) {
+    now += sc.step;
+    ++seq;
+    // Base firmware: the planner's frames, then the plant step (robot, scene, base frames).
+    for (;;) {
+      const fw::RxResult r = bus.b().receive(frames, core::Duration::zero());
+      for (std::size_t i = 0; i < r.count; ++i) (void)plant.base().on_frame(now, frames[i]);
+      if (r.count < frames.size()) break;
+    }
+    plant.step(now, bus.b());
+    rec.poll_events(now);
+    // fw_rx.
+    for (;;) {
+      const fw::RxResult r = bus.a().receive(frames, core::Duration::zero());
+      for (std::size_t i = 0; i < r.count; ++i) {
+        fw::CanFrame f = frames[i];
+        f.timestamp = now;
+        (void)link.on_frame(f);
+      }
+      if (r.count < frames.size()) break;
+    }
+    link_status = link.update(now);
+    // lidar_rx: packets -> decoder -> scan assembly; the planner takes each scan.
+    for (;;) {
+      const std::size_t n = plant.lidar_packets(now, sim_packets);
+      for (std::size_t i = 0; i < n; ++i) {
+        const sim::SimPacket& p = sim_packets[i];
+        if (!p.is_data()) {
+          velodyne::PositionPacket pos{};
+          if (velodyne::parse_position_packet(p.payload(), pos) == velodyne::DecodeStatus::kOk) {
+            time_map.set_pps(pos.pps);
+          }
+          continue;
+        }
+        if (decoder.decode(p.payload(), packet) != velodyne::DecodeStatus::kOk) {
+          ++decode_errors;
+          continue;
+        }
+        ++packets;
+        assembler.add_packet(packet, time_map.update(packet.device_time_us, p.send_time));
+        core::PoolHandle<velodyne::Scan> h{};
+        while (scans.pop(h)) {
+          planner_iteration(now, &pool.get(h));
+          (void)pool.release(h);
+          rec.observe_map(now, [&](const Eigen::Vector3d& q) { return world.occupancy(q); });
+        }
+      }
+      if (n < sim_packets.size()) break;
+    }
+    // Planner iterations without a scan still run the mission.
+    if (now >= next_mission) {
+      planner_iteration(now, nullptr);
+      next_mission += mission_period;
+    }
+    // Controller at its rate.
+    while (now >= next_control) {
+      const fw::RobotState& s = link.latest_state();
+      if (s.valid && s.pose_valid) {
+        ctl_state = {s.stamp, s.x_m, s.y_m, s.z_m, s.yaw_rad};
+        have_state = true;
+      }
+      control::LoopInputs in;
+      in.has_state = have_state;
+      in.state = ctl_state;
+      in.base.link_ok = link_status.ok();
+      in.base.heartbeat_stamp = link_status.last_heartbeat;
+      in.base.estop = link_status.estop_active || link_status.estop_latched;
+      if (have_segment) {
+        ctl_segment = segment;
+        in.segment = &ctl_segment;
+      }
+      const control::TickOutput o = controller.tick(next_control, in);
+      if (o.mode != last_mode || (o.reason != control::TransitionReason::kNone && o.reason != last_reason)) {
+        if (!options.quiet) {
+          out << "stage_sim: t=" << rec.sim_time_s(next_control) << "s controller "
+              << control::to_string(o.mode) << " (" << control::to_string(o.reason) << ")"
+              << std::endl;
+        }
+        last_mode = o.mode;
+        last_reason = o.reason;
+      }
+      const fw::VelocityCommand cmd{o.command.vx_mps, o.command.vy_mps, o.command.vz_mps,
+                                    o.command.yaw_rate_radps};
+      fw::PlannerHeartbeat hb{};
+      hb.state = o.mode == control::SupervisorMode::kEstop ? fw::PlannerState::kDegraded
+                                                           : fw::PlannerState::kRunning;
+      std::array<fw::CanFrame, fw::PlannerTx::kMaxFramesPerTick> out_frames{};
+      const std::size_t nf = tx.tick(next_control, cmd, hb, out_frames);
+      for (std::size_t i = 0; i < nf; ++i) (void)bus.a().send(out_frames[i]);
+      controller.record_timing(next_control, next_control, next_control);
+      next_control += ctl_period;
+    }
+    // Series, progress, end conditions.
+    if (rec.series_due(now)) rec.add_sample(now, rec.coverage().measure(world));
+    const std::string_view ms = explore::to_string(mission.state());
+    rec.progress(now, ms, mission.waypoints_reached(), mission.waypoint_count());
+    if (!plant.robot().collisions().empty()) {
+      outcome = RunOutcome::kCollision;
+    } else if (mission.state() == explore::MissionState::kComplete) {
+      outcome = RunOutcome::kComplete;
+    } else if (mission.state() == explore::MissionState::kAborted) {
+      outcome = RunOutcome::kAborted;
+    } else if (now >= end) {
+      outcome = RunOutcome::kTimeout;
+    }
+  }
+  assembler.flush();
+  {
+    core::PoolHandle<velodyne::Scan> h{};
+    while (scans.pop(h)) {
+      planner_iteration(now, &pool.get(h));
+      (void)pool.release(h);
+    }
+  }
+  rec.add_sample(now, rec.coverage().measure(world));
+  rec.observe_map(now, [&](const Eigen::Vector3d& q) { return world.occupancy(q); });
+  rec.progress(now, explore::to_string(mission.state()), mission.waypoints_reached(),
+               mission.waypoint_count(), true);
+
+  RunResult result;
+  result.outcome = outcome;
+  result.report = rec.make_report(now, outcome);
+  auto& r = result.report;
+  r.planner_latency_ms.p50 = core::to_ms(planner_latency.percentile(50.0));
+  r.planner_latency_ms.p99 = core::to_ms(planner_latency.percentile(99.0));
+  r.planner_latency_ms.max = core::to_ms(planner_latency.max());
+  r.planner_cpu_s = planner_cpu_s;
+  const auto lc = controller.counters();
+  r.extra["planner"] = {{"mission_state", std::string(explore::to_string(mission.state()))},
+                        {"waypoints_reached", mission.waypoints_reached()},
+                        {"route_waypoints", mission.waypoint_count()},
+                        {"route_length_m", plant.route().length_m()},
+                        {"scans_integrated", scans_integrated},
+                        {"scans_no_pose", scans_no_pose},
+                        {"map_nodes", world.tree().size()},
+                        {"frontiers", world.frontier_count()},
+                        {"iterations", planner_latency.count()}};
+  r.extra["lidar"] = {{"packets_decoded", packets},
+                      {"decode_errors", decode_errors},
+                      {"data_packets_sent", plant.lidar().counters().data_packets},
+                      {"position_packets_sent", plant.lidar().counters().position_packets},
+                      {"scans_published", assembler.stats().scans_published}};
+  r.extra["controller"] = {{"supervisor_mode", std::string(control::to_string(last_mode))},
+                           {"last_transition", std::string(control::to_string(last_reason))},
+                           {"ticks", lc.ticks},
+                           {"solves", lc.solves},
+                           {"solver_failures", lc.solver_failures},
+                           {"segments_loaded", lc.segments_loaded}};
+  const auto& bc = plant.base().counters();
+  r.extra["base"] = {{"frames_in", bc.frames_in},
+                     {"frames_rejected", bc.rejected()},
+                     {"commands_accepted", bc.commands_accepted},
+                     {"command_timeouts", bc.command_timeouts},
+                     {"planner_heartbeat_losses", bc.planner_heartbeat_losses},
+                     {"estop_activations", bc.estop_activations}};
+  std::uint64_t link_rejected = link.counters().unknown_id;
+  for (const auto& k : link.counters().kind) link_rejected += k.rejected();
+  r.extra["link"] = {{"rejected", link_rejected}};
+  r.extra["steps"] = seq;
+  world.flush();
+  std::vector<Eigen::Vector3d> frontiers;
+  frontiers = frontier_centroids(world);
+  rec.write(r, &world.tree(), frontiers);
+  return result;
+}
+
+}  // namespace stage::sim_tool

@@ -1,0 +1,223 @@
+// Run recording shared by stage_sim's modes (see run_common.hpp).
+#include "run_common.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <ostream>
+#include <stdexcept>
+
+namespace stage::sim_tool {
+
+std::string_view to_string(RunOutcome o) noexcept {
+  switch (o) {
+    case RunOutcome::kRunning: return "running";
+    case RunOutcome::kComplete: return "complete";
+    case RunOutcome::kTimeout: return "timeout";
+    case RunOutcome::kCollision: return "collision";
+    case RunOutcome::kAborted: return "aborted";
+    case RunOutcome::kError: return "error";
+  }
+  return "error";
+}
+
+std::vector<Eigen::Vector3d> frontier_centroids(const map::WorldModel& world) {
+  std::vector<map::FrontierCluster> clusters(512);
+  const std::size_t n = world.frontier_clusters(clusters);
+  std::vector<Eigen::Vector3d> out;
+  for (std::size_t i = 0; i < n; ++i) out.push_back(clusters[i].centroid);
+  return out;
+}
+
+void make_dirs(const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw std::runtime_error(dir + ": cannot create the folder: " + ec.message());
+}
+
+namespace {
+
+const char* collision_kind(sim::CollisionKind k) {
+  switch (k) {
+    case sim::CollisionKind::kBody: return "body";
+    case sim::CollisionKind::kStep: return "step";
+    case sim::CollisionKind::kDrop: return "drop";
+  }
+  return "body";
+}
+
+}  // namespace
+
+RunRecorder::RunRecorder(const Scenario& scenario, Plant& plant, std::string mode,
+                         const RunOptions& options, core::Time start, std::ostream& progress_out)
+    : scenario_(scenario),
+      plant_(plant),
+      mode_(std::move(mode)),
+      options_(options),
+      start_(start),
+      out_(progress_out),
+      coverage_(plant.world(), plant.start_pose().position_m, plant.world().effective_bounds()),
+      next_series_(start),
+      next_progress_(start) {}
+
+double RunRecorder::sim_time_s(core::Time now) const noexcept {
+  return core::to_seconds(now - start_);
+}
+
+void RunRecorder::poll_events(core::Time now) {
+  (void)now;
+  const auto& fired = plant_.scene().fired();
+  const auto& specs = plant_.scene().events();
+  for (; fired_seen_ < fired.size(); ++fired_seen_) {
+    const sim::FiredEvent& f = fired[fired_seen_];
+    const sim::SceneEventSpec& spec = specs[f.event];
+    Watch w;
+    w.name = spec.name;
+    w.action = f.reopened ? "reopen"
+                          : (spec.action == sim::SceneAction::kRockfall ? "rockfall" : "close_region");
+    w.reopened = f.reopened;
+    w.fired = f.time;
+    w.voxels = f.voxels_changed;
+    if (spec.action == sim::SceneAction::kRockfall) {
+      w.box = spec.box;
+    } else {
+      for (const auto& r : plant_.world().meta().regions) {
+        if (r.name == spec.region) w.box = r.box;
+      }
+    }
+    watches_.push_back(w);
+  }
+}
+
+namespace {
+constexpr int kProbe = 3;  // a kProbe^3 lattice inside each changed box
+}  // namespace
+
+std::vector<Eigen::Vector3d> RunRecorder::probe_points() const {
+  std::vector<Eigen::Vector3d> pts;
+  for (const Watch& w : watches_) {
+    if (w.observed) continue;
+    for (int i = 0; i < kProbe; ++i) {
+      for (int j = 0; j < kProbe; ++j) {
+        for (int k = 0; k < kProbe; ++k) {
+          const Eigen::Vector3d f((i + 0.5) / kProbe, (j + 0.5) / kProbe, (k + 0.5) / kProbe);
+          pts.push_back(w.box.min_m + (w.box.max_m - w.box.min_m).cwiseProduct(f));
+        }
+      }
+    }
+  }
+  return pts;
+}
+
+void RunRecorder::observe_answers(core::Time now, const std::vector<map::Occupancy>& answers) {
+  // A close or rockfall shows once the map holds solid rock in a quarter of
+  // the lattice points it has seen (at least 3): the sensor sees the face of
+  // the new obstacle, not its inside. A re-open shows once most of the seen
+  // points read free.
+  std::size_t idx = 0;
+  constexpr int kPoints = kProbe * kProbe * kProbe;
+  for (Watch& w : watches_) {
+    if (w.observed) continue;
+    if (idx + kPoints > answers.size()) return;
+    int seen = 0;
+    int occupied = 0;
+    for (int n = 0; n < kPoints; ++n) {
+      const map::Occupancy o = answers[idx++];
+      if (o == map::Occupancy::kUnknown) continue;
+      ++seen;
+      if (o == map::Occupancy::kOccupied) ++occupied;
+    }
+    const bool shown = w.reopened ? (seen * 3 >= kPoints && (seen - occupied) * 2 > seen)
+                                  : (occupied >= 3 && occupied * 4 >= seen);
+    if (shown) w.observed = now;
+  }
+}
+
+void RunRecorder::observe_map(core::Time now,
+                              const std::function<map::Occupancy(const Eigen::Vector3d&)>& occupancy) {
+  const std::vector<Eigen::Vector3d> pts = probe_points();
+  if (pts.empty()) return;
+  std::vector<map::Occupancy> answers;
+  answers.reserve(pts.size());
+  for (const auto& p : pts) answers.push_back(occupancy(p));
+  observe_answers(now, answers);
+}
+
+void RunRecorder::add_sample(core::Time now, const sim::CoverageSample& sample) {
+  latest_ = sample;
+  sim::SeriesRow row;
+  row.t_s = sim_time_s(now);
+  row.explored_volume_m3 = sample.explored_volume_m3;
+  row.coverage = sample.coverage;
+  row.distance_m = plant_.distance_m();
+  series_.push_back(row);
+  while (next_series_ <= now) next_series_ += scenario_.series_period;
+}
+
+void RunRecorder::progress(core::Time now, std::string_view mission, std::size_t reached,
+                           std::size_t total, bool force) {
+  if (!force && now < next_progress_) return;
+  while (next_progress_ <= now) next_progress_ += scenario_.progress_period;
+  if (options_.quiet) return;
+  char line[256];
+  std::snprintf(line, sizeof line,
+                "stage_sim: t=%.1fs explored=%.1fm3 coverage=%.1f%% distance=%.1fm mission=%.*s "
+                "waypoints=%zu/%zu collisions=%zu",
+                sim_time_s(now), latest_.explored_volume_m3, 100.0 * latest_.coverage,
+                plant_.distance_m(), static_cast<int>(mission.size()), mission.data(), reached,
+                total, plant_.robot().collisions().size());
+  out_ << line << std::endl;
+}
+
+sim::RunReport RunRecorder::make_report(core::Time now, RunOutcome outcome) const {
+  sim::RunReport r;
+  r.scenario = scenario_.name;
+  r.mode = mode_;
+  r.seed = options_.seed;
+  r.sim_time_s = sim_time_s(now);
+  r.mission_state = std::string(to_string(outcome));
+  r.coverage = latest_.coverage;
+  r.explored_volume_m3 = latest_.explored_volume_m3;
+  r.reachable_volume_m3 = coverage_.reachable_volume_m3();
+  r.distance_m = plant_.distance_m();
+  for (const sim::CollisionRecord& c : plant_.robot().collisions()) {
+    sim::CollisionEntry e;
+    e.t_s = sim_time_s(c.time);
+    e.x = c.position_m.x();
+    e.y = c.position_m.y();
+    e.z = c.position_m.z();
+    e.kind = collision_kind(c.kind);
+    r.collisions.push_back(e);
+  }
+  for (const Watch& w : watches_) {
+    sim::EventEntry e;
+    e.t_s = sim_time_s(w.fired);
+    e.name = w.name;
+    e.action = w.action;
+    e.detail = std::to_string(w.voxels) + " voxels changed";
+    if (w.observed) e.reaction_s = core::to_seconds(*w.observed - w.fired);
+    r.events.push_back(e);
+  }
+  r.series = series_;
+  return r;
+}
+
+void RunRecorder::write(const sim::RunReport& report, const octomap::OcTree* explored,
+                        const std::vector<Eigen::Vector3d>& frontiers) const {
+  if (options_.report_dir.empty()) return;
+  make_dirs(options_.report_dir);
+  sim::write_report_json(report, options_.report_dir + "/report.json");
+  sim::TopDownInputs in;
+  in.truth = &plant_.world();
+  in.explored = explored;
+  in.px_per_m = 20.0;  // clamped by the writer for large sites
+  in.trajectory = plant_.trajectory();
+  in.route_waypoints = plant_.route().waypoints_m;
+  in.frontiers = frontiers;
+  for (const auto& c : plant_.robot().collisions()) in.collisions.push_back(c.position_m);
+  sim::write_map_topdown_png(in, options_.report_dir + "/map_topdown.png");
+  sim::write_explored_volume_png(report.series, options_.report_dir + "/explored_volume.png",
+                                 report.reachable_volume_m3);
+}
+
+}  // namespace stage::sim_tool

@@ -1,0 +1,98 @@
+// What both stage_sim modes record during a run (docs/simulator.md "Run
+// report"): the explored-volume series, scene-change events with the time
+// the planner's map showed them (reaction), the progress line, and the
+// report directory (report.json, map_topdown.png, explored_volume.png).
+#pragma once
+
+#include <functional>
+#include <iosfwd>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "plant.hpp"
+#include "scenario.hpp"
+#include "stage/map/world_model.hpp"
+#include "stage/sim/coverage.hpp"
+#include "stage/sim/report.hpp"
+
+namespace stage::sim_tool {
+
+/// How a run ended (report.json "mission_state").
+enum class RunOutcome : std::uint8_t { kRunning, kComplete, kTimeout, kCollision, kAborted, kError };
+std::string_view to_string(RunOutcome o) noexcept;
+
+struct RunOptions {
+  std::string report_dir;          ///< empty: no report
+  std::uint64_t seed = 1;
+  core::Duration time_limit{};     ///< from the scenario unless overridden
+  std::string pcap_path;           ///< hil: also record the packets sent
+  std::string planner_binary;      ///< hil: stage_planner to start
+  bool quiet = false;              ///< no progress lines
+};
+
+class RunRecorder {
+ public:
+  RunRecorder(const Scenario& scenario, Plant& plant, std::string mode, const RunOptions& options,
+              core::Time start, std::ostream& progress_out);
+
+  double sim_time_s(core::Time now) const noexcept;
+  /// Collects newly fired scene changes.
+  void poll_events(core::Time now);
+  /// Checks the pending events against the planner's map: `occupancy(p)`
+  /// answers what the map holds at p.
+  void observe_map(core::Time now, const std::function<map::Occupancy(const Eigen::Vector3d&)>& occupancy);
+  /// The same check in two halves (hil: another thread reads the map):
+  /// the points to look up, then what the map held there, in that order.
+  std::vector<Eigen::Vector3d> probe_points() const;
+  void observe_answers(core::Time now, const std::vector<map::Occupancy>& answers);
+  /// A series row from a coverage measurement (also kept as the latest).
+  void add_sample(core::Time now, const sim::CoverageSample& sample);
+  bool series_due(core::Time now) const noexcept { return now >= next_series_; }
+  /// Prints the progress line when due: sim time, explored volume,
+  /// coverage, distance, mission state.
+  void progress(core::Time now, std::string_view mission, std::size_t waypoints_reached,
+                std::size_t waypoints_total, bool force = false);
+
+  sim::CoverageCounter& coverage() noexcept { return coverage_; }
+  const sim::CoverageSample& latest() const noexcept { return latest_; }
+
+  /// The report's common part; the caller adds planner figures and extras.
+  sim::RunReport make_report(core::Time now, RunOutcome outcome) const;
+  /// Writes report.json and both pictures into options.report_dir.
+  void write(const sim::RunReport& report, const octomap::OcTree* explored,
+             const std::vector<Eigen::Vector3d>& frontiers) const;
+
+ private:
+  struct Watch {
+    std::string name;
+    std::string action;
+    bool reopened = false;
+    core::Time fired{};
+    sim::Box box;
+    std::size_t voxels = 0;
+    std::optional<core::Time> observed{};
+  };
+  const Scenario& scenario_;
+  Plant& plant_;
+  std::string mode_;
+  RunOptions options_;
+  core::Time start_;
+  std::ostream& out_;
+  sim::CoverageCounter coverage_;
+  sim::CoverageSample latest_{};
+  std::vector<sim::SeriesRow> series_;
+  std::vector<Watch> watches_;
+  std::size_t fired_seen_ = 0;
+  core::Time next_series_{};
+  core::Time next_progress_{};
+};
+
+/// The centroids of the map's frontier clusters (the picture draws these,
+/// not every frontier voxel).
+std::vector<Eigen::Vector3d> frontier_centroids(const map::WorldModel& world);
+
+/// Folder creation for the report (mkdir -p); throws std::runtime_error.
+void make_dirs(const std::string& dir);
+
+}  // namespace stage::sim_tool
