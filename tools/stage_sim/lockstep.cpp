@@ -129,8 +129,12 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
       if (mission.update(at, Eigen::Vector3d(s.x_m, s.y_m, s.z_m), segment)) have_segment = true;
     }
     planner_cpu_s += thread_cpu_s() - c0;
-    planner_latency.record(std::chrono::duration_cast<core::Duration>(
-        std::chrono::steady_clock::now() - w0));
+    // As stage_planner counts it: the iterations that took a scan (map
+    // update + mission); the mission-only passes between scans cost microseconds.
+    if (scan != nullptr) {
+      planner_latency.record(std::chrono::duration_cast<core::Duration>(
+          std::chrono::steady_clock::now() - w0));
+    }
   };
 
   while (outcome == RunOutcome::kRunning) {

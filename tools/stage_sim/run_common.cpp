@@ -1,6 +1,7 @@
 // Run recording shared by stage_sim's modes (see run_common.hpp).
 #include "run_common.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -58,7 +59,32 @@ RunRecorder::RunRecorder(const Scenario& scenario, Plant& plant, std::string mod
       out_(progress_out),
       coverage_(plant.world(), plant.start_pose().position_m, plant.world().effective_bounds()),
       next_series_(start),
-      next_progress_(start) {}
+      next_progress_(start) {
+  const double grow = scenario.planner.map ? scenario.planner.map->resolution_m : 0.2;
+  const auto& specs = plant.scene().events();
+  for (std::size_t i = 0; i < specs.size(); ++i) {
+    const sim::SceneEventSpec& spec = specs[i];
+    Watch w;
+    w.event = i;
+    w.name = spec.name;
+    w.action = spec.action == sim::SceneAction::kRockfall ? "rockfall" : "close_region";
+    sim::Box b = spec.box;
+    if (spec.action == sim::SceneAction::kCloseRegion) {
+      for (const auto& r : plant.world().meta().regions) {
+        if (r.name == spec.region) b = r.box;
+      }
+    }
+    b.min_m.array() -= grow;
+    b.max_m.array() += grow;
+    w.box = b;
+    watches_.push_back(w);
+    if (spec.reopen_at) {
+      w.reopened = true;
+      w.action = "reopen";
+      watches_.push_back(w);
+    }
+  }
+}
 
 double RunRecorder::sim_time_s(core::Time now) const noexcept {
   return core::to_seconds(now - start_);
@@ -67,30 +93,20 @@ double RunRecorder::sim_time_s(core::Time now) const noexcept {
 void RunRecorder::poll_events(core::Time now) {
   (void)now;
   const auto& fired = plant_.scene().fired();
-  const auto& specs = plant_.scene().events();
   for (; fired_seen_ < fired.size(); ++fired_seen_) {
     const sim::FiredEvent& f = fired[fired_seen_];
-    const sim::SceneEventSpec& spec = specs[f.event];
-    Watch w;
-    w.name = spec.name;
-    w.action = f.reopened ? "reopen"
-                          : (spec.action == sim::SceneAction::kRockfall ? "rockfall" : "close_region");
-    w.reopened = f.reopened;
-    w.fired = f.time;
-    w.voxels = f.voxels_changed;
-    if (spec.action == sim::SceneAction::kRockfall) {
-      w.box = spec.box;
-    } else {
-      for (const auto& r : plant_.world().meta().regions) {
-        if (r.name == spec.region) w.box = r.box;
+    for (Watch& w : watches_) {
+      if (w.event == f.event && w.reopened == f.reopened && !w.fired) {
+        w.fired = true;
+        w.fired_at = f.time;
+        w.voxels = f.voxels_changed;
       }
     }
-    watches_.push_back(w);
   }
 }
 
 namespace {
-constexpr int kProbe = 3;  // a kProbe^3 lattice inside each changed box
+constexpr int kProbe = 4;  // a kProbe^3 lattice over each changed box (grown)
 }  // namespace
 
 std::vector<Eigen::Vector3d> RunRecorder::probe_points() const {
@@ -110,26 +126,31 @@ std::vector<Eigen::Vector3d> RunRecorder::probe_points() const {
 }
 
 void RunRecorder::observe_answers(core::Time now, const std::vector<map::Occupancy>& answers) {
-  // A close or rockfall shows once the map holds solid rock in a quarter of
-  // the lattice points it has seen (at least 3): the sensor sees the face of
-  // the new obstacle, not its inside. A re-open shows once most of the seen
-  // points read free.
-  std::size_t idx = 0;
+  // Before the change: the answers are the baseline. After: the map shows a
+  // close or rockfall once at least kMinChanged probe points that were not
+  // occupied in the baseline read occupied (the lidar sees the new face, not
+  // the inside), a re-open once as many that were occupied read free.
   constexpr int kPoints = kProbe * kProbe * kProbe;
+  constexpr int kMinChanged = 3;
+  std::size_t idx = 0;
   for (Watch& w : watches_) {
     if (w.observed) continue;
     if (idx + kPoints > answers.size()) return;
-    int seen = 0;
-    int occupied = 0;
-    for (int n = 0; n < kPoints; ++n) {
-      const map::Occupancy o = answers[idx++];
-      if (o == map::Occupancy::kUnknown) continue;
-      ++seen;
-      if (o == map::Occupancy::kOccupied) ++occupied;
+    const auto first = answers.begin() + static_cast<std::ptrdiff_t>(idx);
+    idx += kPoints;
+    if (!w.fired) {
+      w.baseline.assign(first, first + kPoints);
+      continue;
     }
-    const bool shown = w.reopened ? (seen * 3 >= kPoints && (seen - occupied) * 2 > seen)
-                                  : (occupied >= 3 && occupied * 4 >= seen);
-    if (shown) w.observed = now;
+    int changed = 0;
+    for (int n = 0; n < kPoints; ++n) {
+      const map::Occupancy before = w.baseline.empty() ? map::Occupancy::kUnknown : w.baseline[static_cast<std::size_t>(n)];
+      const map::Occupancy o = first[n];
+      if (!w.reopened && o == map::Occupancy::kOccupied && before != map::Occupancy::kOccupied) ++changed;
+      if (w.reopened && o == map::Occupancy::kFree && before == map::Occupancy::kOccupied) ++changed;
+    }
+    w.last_changed = changed;
+    if (changed >= kMinChanged) w.observed = now;
   }
 }
 
@@ -190,14 +211,22 @@ sim::RunReport RunRecorder::make_report(core::Time now, RunOutcome outcome) cons
     r.collisions.push_back(e);
   }
   for (const Watch& w : watches_) {
+    if (!w.fired) continue;
     sim::EventEntry e;
-    e.t_s = sim_time_s(w.fired);
+    e.t_s = sim_time_s(w.fired_at);
     e.name = w.name;
     e.action = w.action;
     e.detail = std::to_string(w.voxels) + " voxels changed";
-    if (w.observed) e.reaction_s = core::to_seconds(*w.observed - w.fired);
+    if (w.observed) {
+      e.reaction_s = core::to_seconds(*w.observed - w.fired_at);
+    } else if (w.last_changed >= 0) {
+      e.detail += "; not shown by the map: " + std::to_string(w.last_changed) + " of " +
+                  std::to_string(kProbe * kProbe * kProbe) + " probe points changed";
+    }
     r.events.push_back(e);
   }
+  std::sort(r.events.begin(), r.events.end(),
+            [](const sim::EventEntry& a, const sim::EventEntry& b) { return a.t_s < b.t_s; });
   r.series = series_;
   return r;
 }

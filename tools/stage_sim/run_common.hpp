@@ -64,14 +64,22 @@ class RunRecorder {
              const std::vector<Eigen::Vector3d>& frontiers) const;
 
  private:
+  // One per scene change (and one per re-open), from the start: the map is
+  // probed on a lattice over the changed box grown by one map voxel (a scan
+  // placed with one pose blurs a face by the motion over the sweep); the
+  // last probe before the change fired is the baseline.
   struct Watch {
+    std::size_t event = 0;
+    bool reopened = false;
     std::string name;
     std::string action;
-    bool reopened = false;
-    core::Time fired{};
-    sim::Box box;
+    sim::Box box;               ///< the probed box (grown)
+    bool fired = false;
+    core::Time fired_at{};
     std::size_t voxels = 0;
+    std::vector<map::Occupancy> baseline;  ///< the last probe before firing
     std::optional<core::Time> observed{};
+    int last_changed = -1;      ///< probe points changed at the last check
   };
   const Scenario& scenario_;
   Plant& plant_;

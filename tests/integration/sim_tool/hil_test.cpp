@@ -1,0 +1,84 @@
+// stage_sim hil: stage_planner runs as its own process (the robot's binary,
+// config/sim/planner.yaml) and the simulator reaches it only through sockets.
+// A short corridor: the robot completes the route through stage_planner's
+// controller; every VLP-16 packet the simulator sent reached stage_planner's
+// lidar_rx; its map (read from its checkpoint) explored the corridor; the
+// report, both pictures and the recorded pcap are written.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "modes.hpp"
+#include "scenario.hpp"
+#include "stage/velodyne/pcap_reader.hpp"
+
+namespace stage::sim_tool {
+namespace {
+
+namespace fs = std::filesystem;
+const std::string kSimDir = std::string(STAGE_SOURCE_DIR) + "/config/sim";
+
+TEST(Hil, ShortCorridorThroughTheRealStagePlannerProcess) {
+  const fs::path dir = fs::temp_directory_path() / "stage_sim_hil_test";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string scenario = (dir / "short.yaml").string();
+  std::ofstream(scenario) << "scenario:\n"
+                             "  name: hil_short\n"
+                             "  robot: legged\n"
+                             "  planner_config: " << kSimDir << "/planner.yaml\n"
+                             "  time_limit_s: 40\n"
+                             "  hil_checkpoint_period_s: 2\n"
+                             "world:\n"
+                             "  generate: {type: corridor_door, seed: 4, resolution_m: 0.2, length_m: 10}\n"
+                             "route:\n"
+                             "  goal_tolerance_m: 0.6\n"
+                             "  waypoints: [{x_m: 1.5, y_m: 0}, {x_m: 5.0, y_m: 0}, {x_m: 8.0, y_m: 0}]\n"
+                             "depth:\n"
+                             "  enabled: true\n"
+                             "  camera: {width: 64, height: 48, rate_hz: 5}\n";
+  const Scenario sc = load_scenario(scenario);
+  RunOptions o;
+  o.seed = 3;
+  o.time_limit = sc.time_limit;
+  o.report_dir = (dir / "report").string();
+  o.pcap_path = (dir / "run.pcap").string();
+  o.planner_binary = std::string(STAGE_BINARY_DIR) + "/bin/stage_planner";
+  o.quiet = true;
+  std::ostringstream out;
+  const RunResult r = run_hil(sc, o, out);
+  SCOPED_TRACE(out.str());
+  ASSERT_EQ(r.outcome, RunOutcome::kComplete) << r.report.mission_state;
+  EXPECT_TRUE(r.report.collisions.empty());
+  EXPECT_GT(r.report.distance_m, 5.5);  // 6.5 m of route, done within 0.6 m of the goal
+  EXPECT_GT(r.report.explored_volume_m3, 20.0);
+  EXPECT_GT(r.report.coverage, 0.2);
+  EXPECT_EQ(r.report.extra["planner_exit_code"].get<int>(), 0);
+  const auto& planner = r.report.extra["planner"];
+  ASSERT_TRUE(planner.contains("lidar")) << planner.dump();
+  // Every packet sent arrived (loopback, 16 MiB receive buffer).
+  const std::uint64_t sent = r.report.extra["lidar"]["packets_sent"].get<std::uint64_t>();
+  EXPECT_GT(sent, 1000U);
+  EXPECT_EQ(planner["lidar"]["packets"].get<std::uint64_t>(), sent);
+  EXPECT_GT(planner["scans_integrated"].get<std::uint64_t>(), 20U);
+  EXPECT_GT(r.report.planner_latency_ms.max, 0.0);
+  EXPECT_GT(r.report.planner_cpu_s, 0.0);
+  // The base simulator accepted stage_planner's commands, rejected nothing.
+  EXPECT_GT(r.report.extra["base"]["commands_accepted"].get<std::uint64_t>(), 100U);
+  EXPECT_EQ(r.report.extra["base"]["frames_rejected"].get<std::uint64_t>(), 0U);
+  for (const char* f : {"report.json", "map_topdown.png", "explored_volume.png", "route.yaml",
+                        "planner_stats.json", "planner_map.ckpt", "stage_planner.log"}) {
+    EXPECT_TRUE(fs::exists(fs::path(o.report_dir) / f)) << f;
+  }
+  // The recording holds exactly the packets sent.
+  velodyne::PcapReader pcap(o.pcap_path);
+  std::uint64_t records = 0;
+  velodyne::UdpRecord rec;
+  while (pcap.next(rec)) ++records;
+  EXPECT_EQ(records, sent);
+}
+
+}  // namespace
+}  // namespace stage::sim_tool
