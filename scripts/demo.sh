@@ -155,8 +155,8 @@ if [ -f "$SIM_OUT/report.json" ]; then
 import json, sys
 r = json.load(open(sys.argv[1]))
 print(f"report: mission {r['mission_state']}, {r['sim_time_s']:.1f} s, {r['distance_m']:.1f} m, "
-      f"explored {r['explored_volume_m3']:.1f} of {r['reachable_volume_m3']:.1f} m3 reachable "
-      f"(coverage {100 * r['coverage']:.1f} %), collisions {len(r['collisions'])}, "
+      f"coverage {100 * r['coverage']:.1f} % of the {r['reachable_volume_m3']:.1f} m3 reachable "
+      f"(explored {r['explored_volume_m3']:.1f} m3, walls' cells included), collisions {len(r['collisions'])}, "
       f"planner latency p50/p99/max {r['planner_latency_ms']['p50']:.2f}/"
       f"{r['planner_latency_ms']['p99']:.2f}/{r['planner_latency_ms']['max']:.2f} ms, "
       f"planner CPU {r['planner_cpu_s']:.2f} s")
