@@ -345,9 +345,8 @@ RunResult run_hil(const Scenario& sc, const RunOptions& options, std::ostream& o
   ::unlink(ckpt_path.c_str());
   ::unlink(stats_path.c_str());
 
-  core::Time t0 = core::MonotonicClock::now();
-  Plant plant(sc, options.seed, t0);
-  write_route_file(plant.route(), route_path);
+  Site site = load_site(sc);
+  write_route_file(site.route, route_path);
 
   // The base firmware's end of the UDP CAN tunnel: the planner profile's
   // peer address is ours, its bind address is our peer.
@@ -358,12 +357,12 @@ RunResult run_hil(const Scenario& sc, const RunOptions& options, std::ostream& o
                     net.data_port, net.position_port);
   std::unique_ptr<depth::DepthSender> depth_tx;
   std::vector<std::uint16_t> depth_buf;
-  if (plant.depth() != nullptr) {
+  if (sc.depth_enabled) {
     depth::DepthLinkOptions lo;
     lo.address = sc.depth_host;
     lo.port = sc.depth_port;
     depth_tx = std::make_unique<depth::DepthSender>(lo);
-    depth_buf.resize(plant.depth()->intrinsics().width * plant.depth()->intrinsics().height);
+    depth_buf.resize(std::size_t{sc.depth.intrinsics.width} * sc.depth.intrinsics.height);
   }
   std::unique_ptr<velodyne::PcapWriter> pcap;
   if (!options.pcap_path.empty()) pcap = std::make_unique<velodyne::PcapWriter>(options.pcap_path);
@@ -392,14 +391,12 @@ RunResult run_hil(const Scenario& sc, const RunOptions& options, std::ostream& o
   out << "stage_sim: stage_planner ready (" << log_path << ")" << std::endl;
 
   // The run starts now: robot, sensors and the scene timeline on this clock.
-  // (The plant was built before the planner started; restart its clock.)
-  t0 = core::MonotonicClock::now();
-  Plant run_plant(sc, options.seed, t0);
+  const core::Time t0 = core::MonotonicClock::now();
+  Plant run_plant(sc, std::move(site), options.seed, t0, tunnel);
   RunRecorder rec(sc, run_plant, "hil", options, t0, out);
   CheckpointReader reader(*cfg.map, rec.coverage());
 
   std::vector<sim::SimPacket> packets(64);
-  std::array<fw::CanFrame, 32> frames{};
   const core::Time end = t0 + options.time_limit;
   core::Time next = t0;
   std::time_t last_ckpt = 0;
@@ -413,12 +410,7 @@ RunResult run_hil(const Scenario& sc, const RunOptions& options, std::ostream& o
     next += sc.step;
     sleep_until(next);
     now = core::MonotonicClock::now();
-    for (;;) {
-      const fw::RxResult r = tunnel.receive(frames, core::Duration::zero());
-      for (std::size_t i = 0; i < r.count; ++i) (void)run_plant.base().on_frame(now, frames[i]);
-      if (r.count < frames.size()) break;
-    }
-    run_plant.step(now, tunnel);
+    run_plant.step(now);
     rec.poll_events(now);
     for (;;) {
       const std::size_t n = run_plant.lidar_packets(now, packets);
@@ -539,7 +531,6 @@ RunResult run_hil(const Scenario& sc, const RunOptions& options, std::ostream& o
     explored = &m->tree();
   }
   rec.write(r, explored, frontiers);
-  (void)plant;
   return result;
 }
 

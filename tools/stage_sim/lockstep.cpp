@@ -7,6 +7,7 @@
 
 #include "modes.hpp"
 #include "plant.hpp"
+#include "stage/app/link_io.hpp"
 #include "stage/control/controller_loop.hpp"
 #include "stage/core/latency_histogram.hpp"
 #include "stage/explore/route_mission.hpp"
@@ -26,13 +27,6 @@ double thread_cpu_s() {
   timespec ts{};
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
-
-Eigen::Isometry3d base_pose(const fw::RobotState& s) {
-  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.translation() = Eigen::Vector3d(s.x_m, s.y_m, s.z_m);
-  t.linear() = Eigen::AngleAxisd(s.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  return t;
 }
 
 }  // namespace
@@ -58,7 +52,8 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
   const app::AppConfig& cfg = sc.planner;
   // Simulated clock: any fixed origin; the run is a pure function of the seed.
   const core::Time t0{std::chrono::seconds(1000)};
-  Plant plant(sc, options.seed, t0);
+  fw::InProcessCanBus bus;  // a: planner (fw_rx + controller), b: base firmware
+  Plant plant(sc, load_site(sc), options.seed, t0, bus.b());
   RunRecorder rec(sc, plant, "lockstep", options, t0, out);
   if (!options.report_dir.empty()) {
     make_dirs(options.report_dir);
@@ -66,7 +61,6 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
   }
 
   // Planner side, as stage_planner's threads build it.
-  fw::InProcessCanBus bus;  // a: planner (fw_rx + controller), b: base firmware
   fw::BaseLink link(*cfg.firmware);
   fw::PlannerTx tx(*cfg.firmware);
   control::ControllerLoop controller(*cfg.control);
@@ -91,10 +85,8 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
 
   std::vector<sim::SimPacket> sim_packets(64);
   std::array<fw::CanFrame, 32> frames{};
-  control::PathSegment ctl_segment{};
   fw::LinkStatus link_status{};
-  control::RobotState ctl_state{};
-  bool have_state = false;
+  app::LinkInputs link_inputs;
   const core::Duration ctl_period = controller.period();
   core::Time next_control = t0 + ctl_period;
   const core::Duration mission_period = core::from_ms(100);
@@ -110,16 +102,12 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
     const auto w0 = std::chrono::steady_clock::now();
     const double c0 = thread_cpu_s();
     if (scan != nullptr) {
-      std::size_t n = 0;
-      for (const velodyne::Point& p : scan->points()) {
-        if (n == points.size()) break;
-        points[n++] = {p.x_m, p.y_m, p.z_m, p.time_offset_ns};
-      }
+      const std::size_t n = app::to_map_points(*scan, points);
       const map::ScanView view{std::span<const map::PointXYZT>(points.data(), n),
                                scan->stamp_start, scan->stamp_end};
       const fw::RobotState& s = link.latest_state();
       if (s.valid && s.pose_valid && scan->stamp_end - s.stamp <= cfg.planner->max_state_age) {
-        if (world.integrate(view, base_pose(s) * mount).ok) ++scans_integrated;
+        if (world.integrate(view, app::base_pose(s) * mount).ok) ++scans_integrated;
       } else {
         ++scans_no_pose;
       }
@@ -140,13 +128,8 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
   while (outcome == RunOutcome::kRunning) {
     now += sc.step;
     ++seq;
-    // Base firmware: the planner's frames, then the plant step (robot, scene, base frames).
-    for (;;) {
-      const fw::RxResult r = bus.b().receive(frames, core::Duration::zero());
-      for (std::size_t i = 0; i < r.count; ++i) (void)plant.base().on_frame(now, frames[i]);
-      if (r.count < frames.size()) break;
-    }
-    plant.step(now, bus.b());
+    // The site: robot, scene, base firmware (reads the planner's frames, sends its own).
+    plant.step(now);
     rec.poll_events(now);
     // fw_rx.
     for (;;) {
@@ -193,21 +176,8 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
     }
     // Controller at its rate.
     while (now >= next_control) {
-      const fw::RobotState& s = link.latest_state();
-      if (s.valid && s.pose_valid) {
-        ctl_state = {s.stamp, s.x_m, s.y_m, s.z_m, s.yaw_rad};
-        have_state = true;
-      }
-      control::LoopInputs in;
-      in.has_state = have_state;
-      in.state = ctl_state;
-      in.base.link_ok = link_status.ok();
-      in.base.heartbeat_stamp = link_status.last_heartbeat;
-      in.base.estop = link_status.estop_active || link_status.estop_latched;
-      if (have_segment) {
-        ctl_segment = segment;
-        in.segment = &ctl_segment;
-      }
+      const control::LoopInputs in =
+          link_inputs.read(true, link.latest_state(), link_status, have_segment ? &segment : nullptr);
       const control::TickOutput o = controller.tick(next_control, in);
       if (o.mode != last_mode || (o.reason != control::TransitionReason::kNone && o.reason != last_reason)) {
         if (!options.quiet) {
@@ -218,13 +188,8 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
         last_mode = o.mode;
         last_reason = o.reason;
       }
-      const fw::VelocityCommand cmd{o.command.vx_mps, o.command.vy_mps, o.command.vz_mps,
-                                    o.command.yaw_rate_radps};
-      fw::PlannerHeartbeat hb{};
-      hb.state = o.mode == control::SupervisorMode::kEstop ? fw::PlannerState::kDegraded
-                                                           : fw::PlannerState::kRunning;
       std::array<fw::CanFrame, fw::PlannerTx::kMaxFramesPerTick> out_frames{};
-      const std::size_t nf = tx.tick(next_control, cmd, hb, out_frames);
+      const std::size_t nf = app::tick_frames(tx, next_control, t0, o, out_frames);
       for (std::size_t i = 0; i < nf; ++i) (void)bus.a().send(out_frames[i]);
       controller.record_timing(next_control, next_control, next_control);
       next_control += ctl_period;

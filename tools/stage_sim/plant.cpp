@@ -10,17 +10,6 @@ namespace stage::sim_tool {
 
 namespace {
 
-sim::World make_world(const Scenario& s, sim::Layout& layout, bool& has_layout) {
-  if (s.generate) {
-    sim::GeneratedWorld g = sim::generate_world(s.generator);
-    layout = std::move(g.layout);
-    has_layout = true;
-    return std::move(g.world);
-  }
-  has_layout = false;
-  return sim::World::load(s.world_file);
-}
-
 sim::Pose mount_from(const app::PoseOptions& m) {
   const Eigen::Isometry3d t = m.to_isometry();
   sim::Pose p;
@@ -31,45 +20,56 @@ sim::Pose mount_from(const app::PoseOptions& m) {
 
 }  // namespace
 
-Plant::Plant(const Scenario& scenario, std::uint64_t seed, core::Time start)
-    : scenario_(scenario), world_(make_world(scenario, layout_, has_layout_)), last_(start) {
+Site load_site(const Scenario& scenario) {
+  Site site = [&] {
+    if (!scenario.generate) return Site{sim::World::load(scenario.world_file), {}, false, {}, {}};
+    sim::GeneratedWorld g = sim::generate_world(scenario.generator);
+    return Site{std::move(g.world), std::move(g.layout), true, {}, {}};
+  }();
   if (scenario.start) {
-    start_ = *scenario.start;
-  } else if (world_.meta().has_start) {
-    start_ = world_.meta().start;
+    site.start = *scenario.start;
+  } else if (site.world.meta().has_start) {
+    site.start = site.world.meta().start;
   } else {
     throw std::runtime_error(scenario.path +
                              ": the world has no start pose (sidecar); give a start: section");
   }
-  route_ = build_route(scenario.route, scenario.robot, start_, layout());
+  site.route = build_route(scenario.route, scenario.robot, site.start,
+                           site.has_layout ? &site.layout : nullptr);
+  return site;
+}
+
+Plant::Plant(const Scenario& scenario, Site site, std::uint64_t seed, core::Time start,
+             fw::CanTransport& base_transport)
+    : site_(std::move(site)), last_(start) {
   mount_ = mount_from(scenario.planner.planner->sensor_mount);
   depth_mount_ = mount_from(scenario.depth_mount);
+  sim::World& world = site_.world;
 
   sim::RobotState initial;
-  initial.position_m = start_.position_m;
-  initial.yaw_rad = start_.yaw_rad;
+  initial.position_m = site_.start.position_m;
+  initial.yaw_rad = site_.start.yaw_rad;
   if (scenario.robot == RobotKind::kLegged) {
-    legged_ = std::make_unique<sim::LeggedRobot>(scenario.legged, initial, start, world_);
+    legged_ = std::make_unique<sim::LeggedRobot>(scenario.legged, initial, start, world);
   } else {
     initial.position_m.z() += scenario.route.auto_height_m;
     aerial_ = std::make_unique<sim::AerialRobot>(scenario.aerial, initial, start);
   }
-  scene_ = std::make_unique<sim::SceneTimeline>(scenario.scene.events, world_.meta(), start);
+  scene_ = std::make_unique<sim::SceneTimeline>(scenario.scene.events, world.meta(), start);
 
   sim::LidarSimOptions lo = scenario.lidar;
   lo.seed = seed * 1000003ULL + lo.seed;
-  const auto& drv = *scenario.planner.lidar;
   lidar_ = std::make_unique<sim::Vlp16Simulator>(
-      world_, velodyne::Calibration::from_options(drv.decoder), lo, start);
+      world, velodyne::Calibration::from_options(scenario.planner.lidar->decoder), lo, start);
   if (scenario.depth_enabled) {
     sim::DepthSimOptions d = scenario.depth;
     d.seed = seed * 7919ULL + d.seed;
-    depth_ = std::make_unique<sim::DepthCameraSimulator>(world_, d, start);
+    depth_ = std::make_unique<sim::DepthCameraSimulator>(world, d, start);
   }
   sim::BaseFirmwareSimOptions bo = scenario.base;
   bo.kind = scenario.robot == RobotKind::kAerial ? fw::BaseKind::kAerial : fw::BaseKind::kLegged;
   bo.drift_seed = seed * 104729ULL + bo.drift_seed;
-  base_ = std::make_unique<sim::BaseFirmwareSim>(bo, start);
+  base_ = std::make_unique<sim::BaseFirmwareNode>(bo, start, base_transport);
 
   prev_sensor_ = sensor_pose();
   prev_time_ = start;
@@ -89,16 +89,16 @@ sim::RobotState Plant::truth() const noexcept { return robot().state(); }
 
 sim::Pose Plant::sensor_pose() const noexcept { return sim::compose(robot().pose(), mount_); }
 
-void Plant::step(core::Time now, fw::CanTransport& base_tx) {
+void Plant::step(core::Time now) {
   prev_sensor_ = sensor_pose();
   prev_time_ = last_;
   const Eigen::Vector3d before = truth().position_m;
   const sim::VelocityCommand cmd = base_->applied_command(now);
   sim::MoveStatus st = sim::MoveStatus::kOk;
   if (legged_) {
-    st = legged_->update(now, cmd, world_);
+    st = legged_->update(now, cmd, site_.world);
   } else {
-    st = aerial_->update(now, cmd, world_);
+    st = aerial_->update(now, cmd, site_.world);
   }
   if (st == sim::MoveStatus::kBlocked) ++blocked_moves_;
   const Eigen::Vector3d after = truth().position_m;
@@ -107,9 +107,8 @@ void Plant::step(core::Time now, fw::CanTransport& base_tx) {
     trajectory_.push_back(after);
     last_traj_point_ = after;
   }
-  scene_->update(now, after, world_);
-  const std::size_t n = base_->poll(now, truth(), frames_);
-  for (std::size_t i = 0; i < n; ++i) (void)base_tx.send(frames_[i]);
+  scene_->update(now, after, site_.world);
+  (void)base_->step(now, truth());
   last_ = now;
 }
 

@@ -32,17 +32,33 @@
 
 namespace stage::sim_tool {
 
+/// The ground truth of a run, built once: the world (generated or loaded),
+/// its layout (generated worlds), the start pose and the route.
+struct Site {
+  sim::World world;
+  sim::Layout layout;
+  bool has_layout = false;
+  sim::StartPose start{};
+  Route route{};
+};
+
+/// Generates or loads the scenario's world and builds its route. Throws.
+Site load_site(const Scenario& scenario);
+
 class Plant {
  public:
-  /// Builds (generates or loads) the world, the route, the robot at its start,
-  /// and the simulators; `seed` seeds sensor noise and drift. Throws.
-  Plant(const Scenario& scenario, std::uint64_t seed, core::Time start);
+  /// Takes the site, puts the robot at its start and builds the simulators;
+  /// the base firmware simulator speaks over `base_transport` (the in-process
+  /// bus in lockstep, the UDP tunnel in hil), which must outlive the plant.
+  /// `seed` seeds sensor noise and drift. Throws.
+  Plant(const Scenario& scenario, Site site, std::uint64_t seed, core::Time start,
+        fw::CanTransport& base_transport);
   ~Plant();
 
-  /// Steps 1-3 and 5 up to `now`: the robot moves with the base's applied
-  /// command, scene changes fire; the base's frames due now go to `base_tx`.
-  /// Frames received from the planner must have been given to base() first.
-  void step(core::Time now, fw::CanTransport& base_tx);
+  /// Steps 1-3 and 5 up to `now`: the robot moves with the command the base
+  /// applies, scene changes fire, the base firmware node reads the planner's
+  /// frames and sends the frames due now.
+  void step(core::Time now);
 
   /// Step 4: the lidar packets due up to `now` (the robot's pose over the last
   /// step, interpolated per firing). Returns how many were written to `out`.
@@ -52,33 +68,27 @@ class Plant {
   bool depth_frame_due(core::Time now) const noexcept;
   bool render_depth(core::Time now, std::span<std::uint16_t> out);
 
-  sim::World& world() noexcept { return world_; }
-  const sim::World& world() const noexcept { return world_; }
-  const sim::Layout* layout() const noexcept { return has_layout_ ? &layout_ : nullptr; }
+  sim::World& world() noexcept { return site_.world; }
+  const sim::World& world() const noexcept { return site_.world; }
+  const sim::Layout* layout() const noexcept { return site_.has_layout ? &site_.layout : nullptr; }
   const sim::RobotBase& robot() const noexcept;
   sim::RobotState truth() const noexcept;
-  sim::BaseFirmwareSim& base() noexcept { return *base_; }
+  sim::BaseFirmwareSim& base() noexcept { return base_->sim(); }
   const sim::SceneTimeline& scene() const noexcept { return *scene_; }
   const sim::Vlp16Simulator& lidar() const noexcept { return *lidar_; }
   const sim::DepthCameraSimulator* depth() const noexcept { return depth_.get(); }
-  const Route& route() const noexcept { return route_; }
+  const Route& route() const noexcept { return site_.route; }
   /// Path length the robot travelled (ground truth) [m].
   double distance_m() const noexcept { return distance_m_; }
   const std::vector<Eigen::Vector3d>& trajectory() const noexcept { return trajectory_; }
   /// Lidar pose in the world at the last step.
   sim::Pose sensor_pose() const noexcept;
   const sim::Pose& mount() const noexcept { return mount_; }
-  sim::StartPose start_pose() const noexcept { return start_; }
+  sim::StartPose start_pose() const noexcept { return site_.start; }
   std::size_t blocked_moves() const noexcept { return blocked_moves_; }
 
  private:
-  const Scenario& scenario_;
-  // The layout is filled while world_ is built: declared (constructed) first.
-  sim::Layout layout_;
-  bool has_layout_ = false;
-  sim::World world_;
-  sim::StartPose start_{};
-  Route route_{};
+  Site site_;
   sim::Pose mount_{};        ///< lidar on the base (the planner profile's sensor_mount)
   sim::Pose depth_mount_{};  ///< depth camera on the base (scenario depth.mount)
   std::unique_ptr<sim::LeggedRobot> legged_;
@@ -86,7 +96,7 @@ class Plant {
   std::unique_ptr<sim::SceneTimeline> scene_;
   std::unique_ptr<sim::Vlp16Simulator> lidar_;
   std::unique_ptr<sim::DepthCameraSimulator> depth_;
-  std::unique_ptr<sim::BaseFirmwareSim> base_;
+  std::unique_ptr<sim::BaseFirmwareNode> base_;
   core::Time last_{};
   sim::Pose prev_sensor_{};
   core::Time prev_time_{};
@@ -94,7 +104,6 @@ class Plant {
   std::vector<Eigen::Vector3d> trajectory_;
   Eigen::Vector3d last_traj_point_ = Eigen::Vector3d::Zero();
   std::size_t blocked_moves_ = 0;
-  std::array<fw::CanFrame, sim::BaseFirmwareSim::kMaxFramesPerPoll> frames_{};
 };
 
 }  // namespace stage::sim_tool

@@ -1,5 +1,6 @@
 // The controller thread in stage_planner: see stage/app/controller_component.hpp.
 #include "stage/app/controller_component.hpp"
+#include "stage/app/link_io.hpp"
 
 #include <array>
 #include <sstream>
@@ -20,32 +21,21 @@ class FirmwareSource {
 
   control::LoopInputs read(core::Time now) noexcept {
     alive_(now);
-    control::LoopInputs in;
     fw::RobotState s{};
-    if (link_.state_box().read(s) && s.valid && s.pose_valid) {
-      state_ = {s.stamp, s.x_m, s.y_m, s.z_m, s.yaw_rad};
-      have_state_ = true;
-    }
-    in.has_state = have_state_;
-    in.state = state_;
+    const bool state_new = link_.state_box().read(s);
     fw::LinkStatus ls{};
     if (link_.link_box().read(ls)) link_status_ = ls;
-    in.base.link_ok = link_status_.ok();
-    in.base.heartbeat_stamp = link_status_.last_heartbeat;
-    in.base.estop = link_status_.estop_active || link_status_.estop_latched;
     if (segments_.read(segment_)) have_segment_ = true;
-    in.segment = have_segment_ ? &segment_ : nullptr;
-    return in;
+    return inputs_.read(state_new, s, link_status_, have_segment_ ? &segment_ : nullptr);
   }
 
  private:
   const fw::BaseLink& link_;
   const core::LatestValue<control::PathSegment>& segments_;
   Heartbeat alive_;
-  control::RobotState state_{};
+  LinkInputs inputs_;
   fw::LinkStatus link_status_{};
   control::PathSegment segment_{};
-  bool have_state_ = false;
   bool have_segment_ = false;
 };
 
@@ -58,15 +48,8 @@ class FirmwareSink {
       : tx_(tx), transport_(transport), start_(start), counters_(counters) {}
 
   void write(core::Time now, const control::TickOutput& out) noexcept {
-    const fw::VelocityCommand cmd{out.command.vx_mps, out.command.vy_mps, out.command.vz_mps,
-                                  out.command.yaw_rate_radps};
-    fw::PlannerHeartbeat hb{};
-    hb.state = out.mode == control::SupervisorMode::kEstop ? fw::PlannerState::kDegraded
-                                                           : fw::PlannerState::kRunning;
-    const auto up_s = (now - start_).count() / 1'000'000'000;
-    hb.uptime_s = static_cast<std::uint16_t>(up_s > 65535 ? 65535 : up_s);
     std::array<fw::CanFrame, fw::PlannerTx::kMaxFramesPerTick> frames{};
-    const std::size_t n = tx_.tick(now, cmd, hb, frames);
+    const std::size_t n = tick_frames(tx_, now, start_, out, frames);
     for (std::size_t i = 0; i < n; ++i) {
       if (transport_.send(frames[i]) == fw::TxStatus::kOk) {
         counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);

@@ -1,5 +1,6 @@
 // The planner thread's map update: see stage/app/planner_component.hpp.
 #include "stage/app/planner_component.hpp"
+#include "stage/app/link_io.hpp"
 
 #include <sys/stat.h>
 #include <time.h>
@@ -14,13 +15,6 @@ namespace stage::app {
 namespace {
 
 double deg2rad(double d) { return d * std::numbers::pi / 180.0; }
-
-Eigen::Isometry3d base_pose(const fw::RobotState& s) {
-  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.translation() = Eigen::Vector3d(s.x_m, s.y_m, s.z_m);
-  t.linear() = Eigen::AngleAxisd(s.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  return t;
-}
 
 bool file_exists(const std::string& path) {
   struct stat st {};
@@ -246,14 +240,8 @@ PlannerComponent::RunStats PlannerComponent::run_stats() const {
 }
 
 void PlannerComponent::integrate(const velodyne::Scan& scan) noexcept {
-  std::size_t n = 0;
-  for (const velodyne::Point& p : scan.points()) {
-    if (n == points_.size()) {
-      ++counters_.points_dropped;
-      continue;
-    }
-    points_[n++] = {p.x_m, p.y_m, p.z_m, p.time_offset_ns};
-  }
+  const std::size_t n = to_map_points(scan, points_);
+  counters_.points_dropped += scan.points().size() - n;
   const map::ScanView view{std::span<const map::PointXYZT>(points_.data(), n), scan.stamp_start,
                            scan.stamp_end};
   Eigen::Isometry3d pose = fixed_pose_;

@@ -4,7 +4,7 @@
 # test on the UDP CAN tunnel.
 
 # Route mission (issue 6): --route, --set, --stats-out; the JSON is checked
-# with nlohmann-json (test only).
+# with nlohmann-json.
 find_package(nlohmann_json QUIET)
 if(TARGET nlohmann_json::nlohmann_json)
   stage_add_test(stage_planner_route_mission_test SOURCES route_mission_test.cpp

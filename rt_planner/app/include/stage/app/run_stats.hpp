@@ -1,7 +1,7 @@
 // stage_planner --stats-out FILE: the run's statistics as one JSON object,
 // written at stop (after every thread joined) for harnesses such as
 // stage_sim's hil mode and for profiling reports (docs/mission.md lists
-// every key). Written by hand: flat numbers and strings, no library needed.
+// every key), written with nlohmann-json.
 // Not real-time safe: main thread, at stop.
 #pragma once
 

@@ -1,0 +1,52 @@
+// Firmware link <-> planner cores (link_io.hpp).
+#include "stage/app/link_io.hpp"
+
+namespace stage::app {
+
+Eigen::Isometry3d base_pose(const fw::RobotState& s) noexcept {
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.translation() = Eigen::Vector3d(s.x_m, s.y_m, s.z_m);
+  t.linear() = Eigen::AngleAxisd(s.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  return t;
+}
+
+std::size_t to_map_points(const velodyne::Scan& scan, std::span<map::PointXYZT> out) noexcept {
+  std::size_t n = 0;
+  for (const velodyne::Point& p : scan.points()) {
+    if (n == out.size()) break;
+    out[n++] = {p.x_m, p.y_m, p.z_m, p.time_offset_ns};
+  }
+  return n;
+}
+
+control::LoopInputs LinkInputs::read(bool state_new, const fw::RobotState& s,
+                                     const fw::LinkStatus& status,
+                                     const control::PathSegment* segment) noexcept {
+  if (state_new && s.valid && s.pose_valid) {
+    state_ = {s.stamp, s.x_m, s.y_m, s.z_m, s.yaw_rad};
+    have_state_ = true;
+  }
+  control::LoopInputs in;
+  in.has_state = have_state_;
+  in.state = state_;
+  in.base.link_ok = status.ok();
+  in.base.heartbeat_stamp = status.last_heartbeat;
+  in.base.estop = status.estop_active || status.estop_latched;
+  in.segment = segment;
+  return in;
+}
+
+std::size_t tick_frames(fw::PlannerTx& tx, core::Time now, core::Time start,
+                        const control::TickOutput& out,
+                        std::span<fw::CanFrame, fw::PlannerTx::kMaxFramesPerTick> frames) noexcept {
+  const fw::VelocityCommand cmd{out.command.vx_mps, out.command.vy_mps, out.command.vz_mps,
+                                out.command.yaw_rate_radps};
+  fw::PlannerHeartbeat hb{};
+  hb.state = out.mode == control::SupervisorMode::kEstop ? fw::PlannerState::kDegraded
+                                                         : fw::PlannerState::kRunning;
+  const auto up_s = (now - start).count() / 1'000'000'000;
+  hb.uptime_s = static_cast<std::uint16_t>(up_s > 65535 ? 65535 : (up_s < 0 ? 0 : up_s));
+  return tx.tick(now, cmd, hb, frames);
+}
+
+}  // namespace stage::app
