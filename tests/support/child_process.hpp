@@ -9,8 +9,8 @@
 #include <poll.h>
 #include <signal.h>
 #include <spawn.h>
-#include <sys/pidfd.h>
 #include <sys/resource.h>
+#include <sys/syscall.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -135,7 +135,9 @@ class ChildProcess {
     out_fd_ = out[0];
     err_fd_ = err[0];
     if (rc != 0) throw std::runtime_error("posix_spawn " + argv[0] + " failed");
-    pidfd_ = pidfd_open(pid_, 0);
+    // The raw system call (Linux 5.3): <sys/pidfd.h> of some Debian 12 point
+    // releases declares pidfd_open without extern "C", so C++ cannot link it.
+    pidfd_ = static_cast<int>(::syscall(SYS_pidfd_open, pid_, 0));
     if (pidfd_ < 0) throw std::runtime_error("pidfd_open failed");
   }
   void read_from(int& fd, std::string& into) {
