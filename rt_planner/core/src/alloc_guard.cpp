@@ -3,9 +3,36 @@
 // into tests and benchmarks.
 #include "stage/core/alloc_guard.hpp"
 
+#include <cerrno>
 #include <cstddef>
 #include <cstdlib>
 #include <new>
+
+// The C allocator is replaced too, as glibc allows ("Replacing malloc" in its
+// manual: malloc, free, calloc, realloc and the aligned forms), forwarding to
+// glibc's own implementation. Not under a sanitizer: ASan and TSan replace
+// the C allocator themselves.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define STAGE_COUNT_MALLOC 0
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || __has_feature(memory_sanitizer)
+#define STAGE_COUNT_MALLOC 0
+#endif
+#endif
+#ifndef STAGE_COUNT_MALLOC
+#define STAGE_COUNT_MALLOC 1
+#endif
+
+#if STAGE_COUNT_MALLOC
+// glibc's exported implementation (GLIBC_2.2.5 on x86_64, GLIBC_2.17 on aarch64).
+extern "C" {
+void* __libc_malloc(std::size_t size);
+void* __libc_calloc(std::size_t n, std::size_t size);
+void* __libc_realloc(void* p, std::size_t size);
+void __libc_free(void* p);
+void* __libc_memalign(std::size_t align, std::size_t size);
+}
+#endif
 
 namespace {
 
@@ -21,12 +48,29 @@ void count_allocation() noexcept {
   g_allocations.fetch_add(1, std::memory_order_relaxed);
 }
 
-void* try_allocate(std::size_t size, std::size_t align) noexcept {
-  if (size == 0) size = 1;
-  if (align <= alignof(std::max_align_t)) return std::malloc(size);
-  if (align < sizeof(void*)) align = sizeof(void*);
+void count_deallocation() noexcept {
+  ++t_deallocations;
+  g_deallocations.fetch_add(1, std::memory_order_relaxed);
+}
+
+#if STAGE_COUNT_MALLOC
+void* raw_malloc(std::size_t size) noexcept { return __libc_malloc(size); }
+void* raw_memalign(std::size_t align, std::size_t size) noexcept { return __libc_memalign(align, size); }
+void raw_free(void* p) noexcept { __libc_free(p); }
+#else
+void* raw_malloc(std::size_t size) noexcept { return std::malloc(size); }
+void* raw_memalign(std::size_t align, std::size_t size) noexcept {
   void* p = nullptr;
   return posix_memalign(&p, align, size) == 0 ? p : nullptr;
+}
+void raw_free(void* p) noexcept { std::free(p); }
+#endif
+
+void* try_allocate(std::size_t size, std::size_t align) noexcept {
+  if (size == 0) size = 1;
+  if (align <= alignof(std::max_align_t)) return raw_malloc(size);
+  if (align < sizeof(void*)) align = sizeof(void*);
+  return raw_memalign(align, size);
 }
 
 /// operator new semantics: call the new-handler until it gives up, then throw.
@@ -50,9 +94,8 @@ void* allocate_nothrow(std::size_t size, std::size_t align) noexcept {
 
 void deallocate(void* p) noexcept {
   if (p == nullptr) return;
-  ++t_deallocations;
-  g_deallocations.fetch_add(1, std::memory_order_relaxed);
-  std::free(p);
+  count_deallocation();
+  raw_free(p);
 }
 
 constexpr std::size_t kDefaultAlign = alignof(std::max_align_t);
@@ -92,7 +135,49 @@ void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { deallo
 void operator delete(void* p, std::align_val_t, const std::nothrow_t&) noexcept { deallocate(p); }
 void operator delete[](void* p, std::align_val_t, const std::nothrow_t&) noexcept { deallocate(p); }
 
+#if STAGE_COUNT_MALLOC
+// The C allocator: every call that may allocate counts one allocation (also
+// the ones that fail), every free of a non-null pointer one deallocation.
+extern "C" {
+void* malloc(std::size_t size) noexcept {
+  count_allocation();
+  return __libc_malloc(size);
+}
+void* calloc(std::size_t n, std::size_t size) noexcept {
+  count_allocation();
+  return __libc_calloc(n, size);
+}
+void* realloc(void* p, std::size_t size) noexcept {
+  count_allocation();
+  if (p != nullptr) count_deallocation();
+  return __libc_realloc(p, size);
+}
+void free(void* p) noexcept {
+  if (p != nullptr) count_deallocation();
+  __libc_free(p);
+}
+void* memalign(std::size_t align, std::size_t size) noexcept {
+  count_allocation();
+  return __libc_memalign(align, size);
+}
+void* aligned_alloc(std::size_t align, std::size_t size) noexcept {
+  count_allocation();
+  return __libc_memalign(align, size);
+}
+int posix_memalign(void** out, std::size_t align, std::size_t size) noexcept {
+  count_allocation();
+  if (align < sizeof(void*) || (align & (align - 1)) != 0) return EINVAL;
+  void* p = __libc_memalign(align, size);
+  if (p == nullptr) return ENOMEM;
+  *out = p;
+  return 0;
+}
+}
+#endif
+
 namespace stage::core {
+
+bool c_allocator_counted() noexcept { return STAGE_COUNT_MALLOC != 0; }
 
 AllocationCounts thread_allocation_counts() noexcept { return {t_allocations, t_deallocations}; }
 

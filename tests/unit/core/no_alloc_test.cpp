@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cstdlib>
+#include <cstring>
 #include <cstdint>
 #include <memory>
 #include <stop_token>
@@ -49,6 +51,37 @@ TEST(AllocationGuard, CountsARealAllocationAndItsRelease) {
   EXPECT_EQ(after_new, 1U);
   EXPECT_EQ(allocations, 5U);  // int, vector object, its buffer, aligned array, nothrow array
   EXPECT_EQ(deallocations, 3U);
+}
+
+// The C allocator is counted as well (C libraries, the C++ runtime's own
+// mallocs): each call that allocates once, each release once.
+TEST(AllocationGuard, CountsTheCAllocator) {
+  if (!c_allocator_counted()) GTEST_SKIP() << "a sanitizer replaces the C allocator: only operator new is counted";
+  AllocationGuard guard;
+  void* a = std::malloc(64);
+  escape(a);
+  void* b = std::calloc(4, 16);
+  escape(b);
+  a = std::realloc(a, 4096);
+  escape(a);
+  void* c = nullptr;
+  ASSERT_EQ(posix_memalign(&c, 64, 128), 0);
+  escape(c);
+  void* d = std::aligned_alloc(64, 128);
+  escape(d);
+  EXPECT_EQ(guard.allocations(), 5U);
+  EXPECT_EQ(guard.deallocations(), 1U);  // realloc released the first block
+  std::free(a);
+  std::free(b);
+  std::free(c);
+  std::free(d);
+  std::free(nullptr);
+  EXPECT_EQ(guard.deallocations(), 5U);
+  // A C library call that mallocs internally is seen too.
+  char* dup = strdup("lidar_rx");
+  escape(dup);
+  EXPECT_EQ(guard.allocations(), 6U);
+  std::free(dup);
 }
 
 TEST(AllocationGuard, CountsOnlyTheCallingThread) {

@@ -8,9 +8,14 @@
 // tests and benchmarks; a binary without it is unchanged, and these functions
 // then do not exist (link error, never silently zero).
 //
-// Counted: every operator new / new[] call (also the ones that fail) and every
-// operator delete of a non-null pointer. Not counted: direct malloc calls
-// (C libraries), which never happen in the RT paths of this project.
+// Counted: every operator new / new[] call (also the ones that fail), every
+// operator delete of a non-null pointer, and the C allocator: malloc, calloc,
+// realloc, memalign, aligned_alloc, posix_memalign (one allocation each; a
+// realloc of a live block also one deallocation) and free of a non-null
+// pointer, so that C libraries and the C++ runtime's own mallocs are seen.
+// The C allocator is replaced as glibc allows and forwards to glibc's
+// implementation; under ASan/TSan (which replace it themselves) only the C++
+// operators are counted (c_allocator_counted() says which).
 //
 // Real-time safety: every function here is real-time safe (thread_local reads,
 // relaxed atomics).
@@ -22,9 +27,12 @@
 namespace stage::core {
 
 struct AllocationCounts {
-  std::uint64_t allocations = 0;    ///< operator new calls
-  std::uint64_t deallocations = 0;  ///< operator delete calls on non-null pointers
+  std::uint64_t allocations = 0;    ///< operator new and C allocator calls
+  std::uint64_t deallocations = 0;  ///< operator delete and free calls on non-null pointers
 };
+
+/// True when the C allocator (malloc and friends) is counted too.
+bool c_allocator_counted() noexcept;
 
 /// The calling thread's counts since it started.
 AllocationCounts thread_allocation_counts() noexcept;
