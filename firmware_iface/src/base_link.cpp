@@ -237,6 +237,22 @@ const LinkStatus& BaseLink::update(core::Time now) noexcept {
   status_.state_fresh = state_.valid && now - state_.stamp <= config_.state_timeout;
   status_.estop_fresh = estop_fresh(now);
   status_.estop_active = estop_frame_active_ || heartbeat_estop_active_;
+  // E-stop recovery (docs/firmware_protocol.md section 5): the base's release
+  // must be reported without a break (link up, BASE_ESTOP fresh and inactive,
+  // heartbeat bit clear) for estop_release_hold before the latch clears.
+  const bool released = status_.link_up && status_.estop_fresh && !status_.estop_active;
+  if (!released) {
+    releasing_ = false;
+  } else if (!releasing_) {
+    releasing_ = true;
+    release_since_ = now;
+  }
+  if (status_.estop_latched && released && config_.estop_reset == EStopResetPolicy::kOnRelease &&
+      now - release_since_ >= config_.estop_release_hold) {
+    status_.estop_latched = false;
+    ++counters_.estop_resets_accepted;
+    ++counters_.estop_auto_resets;
+  }
   link_box_.write_from_rt(status_);
   counters_box_.write_from_rt(counters_);
   return status_;

@@ -36,6 +36,9 @@ void read_config(core::config::Node& node, FirmwareConfig& out) {
   node.get_ms("estop_timeout_ms", out.estop_timeout, {10.0, 10000.0});
   node.get_ms("state_assembly_window_ms", out.state_assembly_window, {0.1, 100.0});
   node.get("max_counter_jump", out.max_counter_jump, {1, 7});
+  node.get_enum("estop_reset", out.estop_reset,
+                {{"on_release", EStopResetPolicy::kOnRelease}, {"operator", EStopResetPolicy::kOperator}});
+  node.get_ms("estop_release_hold_ms", out.estop_release_hold, {0.0, 60000.0});
   node.get_ms("command_period_ms", out.command_period, {1.0, 1000.0});
   node.get_ms("planner_heartbeat_period_ms", out.planner_heartbeat_period, {10.0, 1000.0});
   node.get("rx_batch_frames", out.rx_batch_frames, {1, 256});

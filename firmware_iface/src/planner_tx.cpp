@@ -31,4 +31,11 @@ std::size_t PlannerTx::tick(core::Time now, const VelocityCommand& cmd, const Pl
   return n;
 }
 
+std::size_t PlannerTx::final_frames(core::Time now, const PlannerHeartbeat& hb,
+                                    std::span<CanFrame, kMaxFramesPerTick> out) noexcept {
+  out[0] = encoder_.velocity(VelocityCommand{}, now);
+  out[1] = encoder_.heartbeat(hb, now);
+  return 2;
+}
+
 }  // namespace stage::fw

@@ -19,12 +19,9 @@
 
 #include "stage/app/app.hpp"
 #include "stage/app/app_config.hpp"
+#include "stage/app/assembly.hpp"
 #include "stage/app/command_line.hpp"
-#include "stage/app/controller_component.hpp"
 #include "stage/app/cpu_affinity.hpp"
-#include "stage/app/firmware_component.hpp"
-#include "stage/app/lidar_component.hpp"
-#include "stage/app/planner_component.hpp"
 #include "stage/app/log.hpp"
 #include "stage/app/run_stats.hpp"
 #include "stage/app/sd_notify.hpp"
@@ -137,52 +134,23 @@ int main(int argc, char** argv) {
     }
     App app(std::move(config), log, Notifier::from_environment(), watchdog_from_environment());
     // Components in start order; each one runs when its config section is present.
-    const AppConfig& cfg = app.config();
-    FirmwareComponent* firmware = nullptr;
-    LidarComponent* lidar = nullptr;
-    ControllerComponent* controller = nullptr;
-    PlannerComponent* planner = nullptr;
-    if (cfg.firmware) {
-      auto c = std::make_unique<FirmwareComponent>(*cfg.firmware, log);
-      firmware = c.get();
-      app.add_component(std::move(c));
-    }
-    if (cfg.lidar) {
-      auto c = std::make_unique<LidarComponent>(*cfg.lidar, log);
-      lidar = c.get();
-      app.add_component(std::move(c));
-    }
-    if (cfg.control && firmware != nullptr) {
-      auto c = std::make_unique<ControllerComponent>(*cfg.control, firmware, *cfg.firmware, log);
-      controller = c.get();
-      app.add_component(std::move(c));
-    }
-    if (cfg.map && lidar != nullptr) {
-      // Started after lidar, firmware and controller, whose boxes it uses.
-      auto c = std::make_unique<PlannerComponent>(cfg.planner.value_or(PlannerOptions{}), *cfg.map,
-                                                  lidar, firmware, log);
-      if (route) c->set_mission(std::move(*route), controller);
-      planner = c.get();
-      app.add_component(std::move(c));
-    } else if (route) {
-      log.warn("mission: no planner thread in this configuration (needs map: and lidar:); the route is not run");
-    }
+    const Assembly parts = add_components(app, log, std::move(route));
     int code = app.run(signal_fd);
     if (!cmd.stats_out_path.empty()) {
       // Every thread has joined: the counters are final.
       RunStatsReport report;
       report.exit_code = code;
-      if (planner != nullptr) {
+      if (parts.planner != nullptr) {
         report.planner_present = true;
-        report.planner = planner->run_stats();
+        report.planner = parts.planner->run_stats();
       }
-      if (controller != nullptr) {
+      if (parts.controller != nullptr) {
         report.controller_present = true;
-        report.controller = controller->run_stats();
+        report.controller = parts.controller->run_stats();
       }
-      if (lidar != nullptr && lidar->receiver() != nullptr) {
+      if (parts.lidar != nullptr && parts.lidar->receiver() != nullptr) {
         report.lidar_present = true;
-        report.lidar = lidar->receiver()->stats();
+        report.lidar = parts.lidar->receiver()->stats();
       }
       const std::string error = write_text_file_atomically(cmd.stats_out_path, to_json(report));
       if (error.empty()) {

@@ -40,8 +40,9 @@ int make_stop_signal_fd() {
   sigemptyset(&set);
   sigaddset(&set, SIGTERM);
   sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGUSR1);
   if (pthread_sigmask(SIG_BLOCK, &set, nullptr) != 0) {
-    throw std::runtime_error("cannot block SIGTERM/SIGINT");
+    throw std::runtime_error("cannot block SIGTERM/SIGINT/SIGUSR1");
   }
   const int fd = signalfd(-1, &set, SFD_CLOEXEC | SFD_NONBLOCK);
   if (fd < 0) throw std::runtime_error(errno_text("signalfd"));
@@ -72,6 +73,36 @@ void App::request_stop() noexcept {
   [[maybe_unused]] const ssize_t n = ::write(stop_event_fd_, &one, sizeof one);
 }
 
+void App::report_thread_failure(std::string_view thread_name, std::string_view what) noexcept {
+  try {
+    std::lock_guard<std::mutex> lock(failures_mutex_);
+    failures_.push_back("thread " + std::string(thread_name) + " failed: " + std::string(what));
+  } catch (...) {
+    // Out of memory while reporting: the flag below still stops the process.
+  }
+  thread_failed_.store(true, std::memory_order_release);
+  request_stop();
+}
+
+bool App::handle_thread_failures() {
+  if (!thread_failed_.load(std::memory_order_acquire)) return false;
+  std::vector<std::string> lines;
+  {
+    std::lock_guard<std::mutex> lock(failures_mutex_);
+    lines.assign(failures_.begin() + static_cast<std::ptrdiff_t>(failures_reported_), failures_.end());
+    failures_reported_ = failures_.size();
+  }
+  if (lines.empty() && failures_reported_ == 0) lines.emplace_back("a thread failed (no memory to say why)");
+  for (const std::string& line : lines) {
+    log_.error(line);
+    SupervisorActions a;
+    a.status = "failed: " + line;
+    notify(a);
+  }
+  for (std::size_t i = 0; i < started_components_; ++i) components_[i]->on_process_fault();
+  return true;
+}
+
 const ThreadConfig& App::row(std::string_view thread_name) const {
   const ThreadConfig* r = config_.find_thread(thread_name);
   if (r == nullptr) throw std::out_of_range("no thread '" + std::string(thread_name) + "' in the table");
@@ -92,8 +123,24 @@ core::RtThread App::spawn(std::string_view thread_name, ThreadBody body) {
       thread_name, r->spec.liveness_deadline, start_time_ + config_.process.startup_grace);
   core::LivenessRegistry* registry = &liveness_;
   core::RtThread thread = core::start_thread(
-      r->spec, [registry, slot, body = std::move(body)](std::stop_token stop) {
-        body(stop, Heartbeat(registry, slot));
+      r->spec, [this, registry, slot, name = std::string(thread_name),
+                body = std::move(body)](std::stop_token stop) noexcept {
+        // Every thread's entry: an exception out of the body stops the
+        // process in order instead of calling std::terminate (app.hpp, 5).
+        if (observer_ != nullptr) observer_->on_thread_start(name);
+        bool failed = true;
+        try {
+          body(stop, Heartbeat(registry, slot));
+          failed = false;
+        } catch (const std::exception& e) {
+          if (observer_ != nullptr) observer_->on_thread_exit(name);
+          report_thread_failure(name, e.what());
+        } catch (...) {
+          if (observer_ != nullptr) observer_->on_thread_exit(name);
+          report_thread_failure(name, "unknown exception");
+        }
+        if (failed) return;
+        if (observer_ != nullptr) observer_->on_thread_exit(name);
         // A body that returns on its own is a stall: it stays supervised.
         if (stop.stop_requested()) registry->retire(slot);
       });
@@ -129,11 +176,23 @@ void App::notify(const SupervisorActions& a) {
 }
 
 void App::stop_components() {
-  // Every thread is asked to stop first, then the components are joined in
-  // start order: a consumer (planner) joins after its producers (lidar,
+  // First the components that move the robot: each one brings it to rest
+  // while the sensors and the firmware link still run (app.hpp, 4).
+  for (std::size_t i = 0; i < started_components_; ++i) {
+    if (components_[i]->drives_actuators()) components_[i]->request_stop();
+  }
+  for (std::size_t i = 0; i < started_components_; ++i) {
+    if (components_[i]->drives_actuators()) components_[i]->join();
+  }
+  // Then every other thread is asked to stop, and the components are joined
+  // in start order: a consumer (planner) joins after its producers (lidar,
   // firmware) have flushed, and can take what they handed over last.
-  for (std::size_t i = started_components_; i-- > 0;) components_[i]->request_stop();
-  for (std::size_t i = 0; i < started_components_; ++i) components_[i]->join();
+  for (std::size_t i = started_components_; i-- > 0;) {
+    if (!components_[i]->drives_actuators()) components_[i]->request_stop();
+  }
+  for (std::size_t i = 0; i < started_components_; ++i) {
+    if (!components_[i]->drives_actuators()) components_[i]->join();
+  }
   started_components_ = 0;
 }
 
@@ -222,6 +281,11 @@ int App::run(int stop_signal_fd) {
     if (nfds == 2 && (fds[1].revents & POLLIN) != 0) {
       signalfd_siginfo info{};
       const ssize_t got = ::read(stop_signal_fd, &info, sizeof info);
+      if (got == static_cast<ssize_t>(sizeof info) && info.ssi_signo == SIGUSR1) {
+        log_.info("SIGUSR1 received: operator e-stop reset requested");
+        for (std::size_t i = 0; i < started_components_; ++i) components_[i]->on_operator_estop_reset();
+        continue;
+      }
       const char* name = got == static_cast<ssize_t>(sizeof info) && info.ssi_signo == SIGINT
                              ? "SIGINT"
                              : "SIGTERM";
@@ -231,14 +295,28 @@ int App::run(int stop_signal_fd) {
     if ((fds[0].revents & POLLIN) != 0) {
       std::uint64_t v = 0;
       [[maybe_unused]] const ssize_t got = ::read(stop_event_fd_, &v, sizeof v);
-      log_.info("stop requested: stopping");
+      if (handle_thread_failures()) {
+        code = kExitRuntime;
+      } else {
+        log_.info("stop requested: stopping");
+      }
       break;
     }
   }
 
   const core::Time stop_time = core::MonotonicClock::now();
-  if (code == kExitOk) notify(supervisor.stop(stop_time));
+  if (code == kExitOk) {
+    notify(supervisor.stop(stop_time));
+  } else {
+    // STOPPING=1 without a new STATUS (it says why): systemd stops watching
+    // the watchdog while the controller brings the robot to rest.
+    SupervisorActions stopping;
+    stopping.stopping = true;
+    notify(stopping);
+  }
   stop_components();
+  // A thread that failed while stopping (e.g. the planner's last checkpoint).
+  if (handle_thread_failures()) code = kExitRuntime;
   log_.info("stopped after " + ms_text(core::MonotonicClock::now() - stop_time) + " ms, exit code " +
             std::to_string(code));
   return code;

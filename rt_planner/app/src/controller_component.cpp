@@ -2,7 +2,9 @@
 #include "stage/app/controller_component.hpp"
 #include "stage/app/link_io.hpp"
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <sstream>
 #include <utility>
 
@@ -12,12 +14,14 @@ namespace stage::app {
 namespace {
 
 // Controller-thread source: fw_rx's boxes converted to the control types, the
-// segment box, and the thread's liveness report. Real-time safe.
+// segment box, the process's stop and fault flags, and the thread's liveness
+// report. Real-time safe.
 class FirmwareSource {
  public:
   FirmwareSource(const fw::BaseLink& link, const core::LatestValue<control::PathSegment>& segments,
-                 Heartbeat alive) noexcept
-      : link_(link), segments_(segments), alive_(alive) {}
+                 Heartbeat alive, const std::atomic<bool>& shutdown,
+                 const std::atomic<bool>& planner_fault) noexcept
+      : link_(link), segments_(segments), alive_(alive), shutdown_(shutdown), planner_fault_(planner_fault) {}
 
   control::LoopInputs read(core::Time now) noexcept {
     alive_(now);
@@ -26,13 +30,17 @@ class FirmwareSource {
     fw::LinkStatus ls{};
     if (link_.link_box().read(ls)) link_status_ = ls;
     if (segments_.read(segment_)) have_segment_ = true;
-    return inputs_.read(state_new, s, link_status_, have_segment_ ? &segment_ : nullptr);
+    const ProcessSignals process{planner_fault_.load(std::memory_order_acquire),
+                                 shutdown_.load(std::memory_order_acquire)};
+    return inputs_.read(state_new, s, link_status_, have_segment_ ? &segment_ : nullptr, process);
   }
 
  private:
   const fw::BaseLink& link_;
   const core::LatestValue<control::PathSegment>& segments_;
   Heartbeat alive_;
+  const std::atomic<bool>& shutdown_;
+  const std::atomic<bool>& planner_fault_;
   LinkInputs inputs_;
   fw::LinkStatus link_status_{};
   control::PathSegment segment_{};
@@ -40,30 +48,78 @@ class FirmwareSource {
 };
 
 // Controller-thread sink: the command and the planner heartbeat, on the
-// firmware schedule (PlannerTx), through the transport. Real-time safe.
+// firmware schedule (PlannerTx), through the transport; the feedback box;
+// the end of the orderly stop (robot at rest, or stop_bound passed) and the
+// final frames. Real-time safe.
 class FirmwareSink {
  public:
+  struct Flags {
+    const std::atomic<bool>& shutdown;
+    const std::atomic<bool>& planner_fault;
+    std::atomic<bool>& done;
+  };
   FirmwareSink(fw::PlannerTx& tx, fw::CanTransport& transport, core::Time start,
-               ControllerComponent::TxCounters& counters) noexcept
-      : tx_(tx), transport_(transport), start_(start), counters_(counters) {}
+               ControllerComponent::TxCounters& counters,
+               core::LatestValue<ControllerFeedback>& feedback, Flags flags,
+               core::Duration stop_bound) noexcept
+      : tx_(tx), transport_(transport), start_(start), counters_(counters), feedback_(feedback),
+        flags_(flags), stop_bound_(stop_bound) {}
 
   void write(core::Time now, const control::TickOutput& out) noexcept {
     std::array<fw::CanFrame, fw::PlannerTx::kMaxFramesPerTick> frames{};
-    const std::size_t n = tick_frames(tx_, now, start_, out, frames);
+    const bool fault = flags_.planner_fault.load(std::memory_order_acquire);
+    send(frames, tick_frames(tx_, now, start_, out, frames, fault));
+    feedback_.write_from_rt(ControllerFeedback{now, out.mode, out.reason, out.segment_complete, out.progress_m});
+    if (!flags_.shutdown.load(std::memory_order_acquire)) return;
+    if (!stopping_) {
+      stopping_ = true;
+      stop_since_ = now;
+    }
+    const control::VelocityCommand& c = out.command;
+    const bool zero = c.vx_mps == 0.0 && c.vy_mps == 0.0 && c.vz_mps == 0.0 && c.yaw_rate_radps == 0.0;
+    const bool at_rest = zero && (out.mode == control::SupervisorMode::kStopped ||
+                                  out.mode == control::SupervisorMode::kEstop);
+    if (at_rest) {
+      counters_.stop_ramp_ns.store((now - stop_since_).count(), std::memory_order_relaxed);
+      flags_.done.store(true, std::memory_order_release);
+    } else if (now - stop_since_ > stop_bound_) {
+      counters_.stop_timeouts.fetch_add(1, std::memory_order_relaxed);
+      flags_.done.store(true, std::memory_order_release);
+    }
+  }
+
+  /// After the loop: the zero command and the stopping heartbeat.
+  void write_final(core::Time now) noexcept {
+    std::array<fw::CanFrame, fw::PlannerTx::kMaxFramesPerTick> frames{};
+    const bool fault = flags_.planner_fault.load(std::memory_order_acquire);
+    const std::size_t ok = send(frames, final_frames(tx_, now, start_, fault, frames));
+    counters_.final_frames_sent.fetch_add(ok, std::memory_order_relaxed);
+  }
+
+ private:
+  std::size_t send(const std::array<fw::CanFrame, fw::PlannerTx::kMaxFramesPerTick>& frames,
+                   std::size_t n) noexcept {
+    std::size_t ok = 0;
     for (std::size_t i = 0; i < n; ++i) {
       if (transport_.send(frames[i]) == fw::TxStatus::kOk) {
         counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);
+        ++ok;
       } else {
         counters_.send_failures.fetch_add(1, std::memory_order_relaxed);
       }
     }
+    return ok;
   }
 
- private:
   fw::PlannerTx& tx_;
   fw::CanTransport& transport_;
   core::Time start_;
   ControllerComponent::TxCounters& counters_;
+  core::LatestValue<ControllerFeedback>& feedback_;
+  Flags flags_;
+  core::Duration stop_bound_;
+  bool stopping_ = false;
+  core::Time stop_since_{};
 };
 
 }  // namespace
@@ -86,11 +142,14 @@ void ControllerComponent::start(ThreadLauncher& launcher) {
   tx_ = std::make_unique<fw::PlannerTx>(fw_config_);
   const fw::BaseLink* link = firmware_->link();
   fw::CanTransport* transport = firmware_->transport();
-  thread_ = launcher.spawn("controller", [this, link, transport](std::stop_token, Heartbeat alive) {
-    FirmwareSource source(*link, segment_box_, alive);
+  const core::Duration bound = stop_bound();
+  thread_ = launcher.spawn("controller", [this, link, transport, bound](std::stop_token, Heartbeat alive) {
+    FirmwareSource source(*link, segment_box_, alive, shutdown_, planner_fault_);
     const core::Time first = core::MonotonicClock::now() + loop_->period();
-    FirmwareSink sink(*tx_, *transport, first, tx_counters_);
-    (void)control::run_controller(*loop_, source, sink, stop_, 0, first);
+    FirmwareSink sink(*tx_, *transport, first, tx_counters_, feedback_box_,
+                      {shutdown_, planner_fault_, done_}, bound);
+    (void)control::run_controller(*loop_, source, sink, done_, 0, first);
+    sink.write_final(core::MonotonicClock::now());
   });
   started_ = true;
   log_.info("controller: " + std::to_string(static_cast<int>(config_.rate_hz)) +
@@ -106,12 +165,29 @@ ControllerComponent::RunStats ControllerComponent::run_stats() const {
   }
   r.frames_sent = tx_counters_.frames_sent.load();
   r.send_failures = tx_counters_.send_failures.load();
+  const std::int64_t ramp_ns = tx_counters_.stop_ramp_ns.load();
+  r.stop_ramp_ms = ramp_ns < 0 ? -1.0 : static_cast<double>(ramp_ns) / 1e6;
+  r.stop_timeouts = tx_counters_.stop_timeouts.load();
+  r.final_frames_sent = tx_counters_.final_frames_sent.load();
   return r;
 }
 
+core::Duration ControllerComponent::stop_bound() const noexcept {
+  const control::ControlLimits& l = config_.limits;
+  const control::SupervisorOptions& s = config_.supervisor;
+  // The fastest the limits allow (per axis: vx, vy and vz at their bounds).
+  const double v = std::sqrt(2.0 * l.v_max_mps * l.v_max_mps + l.vz_max_mps * l.vz_max_mps);
+  const double ramp_s = std::max(v / s.decel_mps2, l.yaw_rate_max_radps / s.yaw_decel_radps2);
+  return core::from_seconds(ramp_s) + 10 * config_.period();
+}
+
 void ControllerComponent::request_stop() noexcept {
-  stop_.store(true, std::memory_order_release);
+  shutdown_.store(true, std::memory_order_release);
   thread_.request_stop();
+}
+
+void ControllerComponent::on_process_fault() noexcept {
+  planner_fault_.store(true, std::memory_order_release);
 }
 
 void ControllerComponent::join() noexcept {
@@ -121,6 +197,18 @@ void ControllerComponent::join() noexcept {
   } catch (...) {
   }
   started_ = false;
+  const std::int64_t ramp_ns = tx_counters_.stop_ramp_ns.load();
+  if (ramp_ns >= 0) {
+    log_.info("controller: robot at rest " + std::to_string(ramp_ns / 1'000'000) +
+              " ms after the stop request; zero command and stopping heartbeat sent (" +
+              std::to_string(tx_counters_.final_frames_sent.load()) + " frames)");
+  } else if (tx_counters_.stop_timeouts.load() > 0) {
+    log_.warn("controller: the robot did not come to rest within " +
+              std::to_string(stop_bound().count() / 1'000'000) +
+              " ms of the stop request (supervisor mode " +
+              std::string(control::to_string(loop_->supervisor().mode())) +
+              "); zero command and stopping heartbeat sent");
+  }
   const control::LoopCounters c = loop_->counters();
   const auto lat = loop_->latency().summary();
   std::ostringstream os;

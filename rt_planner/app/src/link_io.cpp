@@ -21,7 +21,8 @@ std::size_t to_map_points(const velodyne::Scan& scan, std::span<map::PointXYZT> 
 
 control::LoopInputs LinkInputs::read(bool state_new, const fw::RobotState& s,
                                      const fw::LinkStatus& status,
-                                     const control::PathSegment* segment) noexcept {
+                                     const control::PathSegment* segment,
+                                     ProcessSignals process) noexcept {
   if (state_new && s.valid && s.pose_valid) {
     state_ = {s.stamp, s.x_m, s.y_m, s.z_m, s.yaw_rad};
     have_state_ = true;
@@ -32,21 +33,47 @@ control::LoopInputs LinkInputs::read(bool state_new, const fw::RobotState& s,
   in.base.link_ok = status.ok();
   in.base.heartbeat_stamp = status.last_heartbeat;
   in.base.estop = status.estop_active || status.estop_latched;
+  in.base.estop_reset = !status.estop_latched && !status.estop_active;
+  in.base.planner_fault = process.planner_fault;
+  in.shutdown = process.shutdown;
   in.segment = segment;
   return in;
 }
 
+namespace {
+
+std::uint16_t uptime_s(core::Time now, core::Time start) noexcept {
+  const auto up_s = (now - start).count() / 1'000'000'000;
+  return static_cast<std::uint16_t>(up_s > 65535 ? 65535 : (up_s < 0 ? 0 : up_s));
+}
+
+}  // namespace
+
+fw::PlannerHeartbeat tick_heartbeat(core::Time now, core::Time start, const control::TickOutput& out,
+                                    bool planner_fault) noexcept {
+  fw::PlannerHeartbeat hb{};
+  hb.state = out.mode == control::SupervisorMode::kEstop || planner_fault ? fw::PlannerState::kDegraded
+                                                                          : fw::PlannerState::kRunning;
+  hb.uptime_s = uptime_s(now, start);
+  return hb;
+}
+
 std::size_t tick_frames(fw::PlannerTx& tx, core::Time now, core::Time start,
                         const control::TickOutput& out,
-                        std::span<fw::CanFrame, fw::PlannerTx::kMaxFramesPerTick> frames) noexcept {
+                        std::span<fw::CanFrame, fw::PlannerTx::kMaxFramesPerTick> frames,
+                        bool planner_fault) noexcept {
   const fw::VelocityCommand cmd{out.command.vx_mps, out.command.vy_mps, out.command.vz_mps,
                                 out.command.yaw_rate_radps};
+  return tx.tick(now, cmd, tick_heartbeat(now, start, out, planner_fault), frames);
+}
+
+std::size_t final_frames(fw::PlannerTx& tx, core::Time now, core::Time start, bool planner_fault,
+                         std::span<fw::CanFrame, fw::PlannerTx::kMaxFramesPerTick> frames) noexcept {
   fw::PlannerHeartbeat hb{};
-  hb.state = out.mode == control::SupervisorMode::kEstop ? fw::PlannerState::kDegraded
-                                                         : fw::PlannerState::kRunning;
-  const auto up_s = (now - start).count() / 1'000'000'000;
-  hb.uptime_s = static_cast<std::uint16_t>(up_s > 65535 ? 65535 : (up_s < 0 ? 0 : up_s));
-  return tx.tick(now, cmd, hb, frames);
+  hb.state = planner_fault ? fw::PlannerState::kFault : fw::PlannerState::kRunning;
+  hb.stop_request = true;
+  hb.uptime_s = uptime_s(now, start);
+  return tx.final_frames(now, hb, frames);
 }
 
 }  // namespace stage::app

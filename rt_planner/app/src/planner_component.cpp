@@ -149,8 +149,33 @@ bool PlannerComponent::take_scans(const Heartbeat* alive) noexcept {
   return any;
 }
 
+void PlannerComponent::follow_controller(core::Time now) {
+  if (controller_ == nullptr) return;
+  ControllerFeedback fb{};
+  if (controller_->feedback_box().read(fb)) {
+    const control::SupervisorMode before = have_feedback_ ? feedback_.mode : control::SupervisorMode::kIdle;
+    feedback_ = fb;
+    have_feedback_ = true;
+    if (fb.mode != before) {
+      // A mode change of the controller: a few per mission, logged from this
+      // (non-RT) thread; the mission keeps its segment and goes on once the
+      // controller tracks again (docs/mission.md, "Stops and e-stops").
+      log_.log(fb.mode == control::SupervisorMode::kEstop ? LogLevel::kWarn : LogLevel::kInfo,
+               "mission: controller " + std::string(control::to_string(before)) + " -> " +
+                   std::string(control::to_string(fb.mode)) + " (" +
+                   std::string(control::to_string(fb.reason)) + ")");
+    }
+  }
+  const control::SupervisorMode m = feedback_.mode;
+  if (have_feedback_ && (m == control::SupervisorMode::kEstop || m == control::SupervisorMode::kStopping ||
+                         m == control::SupervisorMode::kStopped)) {
+    mission_->hold_progress_clock(now);
+  }
+}
+
 void PlannerComponent::run_mission(core::Time now) {
   if (!mission_) return;
+  follow_controller(now);
   fw::RobotState s{};
   if (!link_->state_box().read(s) || !s.valid || !s.pose_valid || now - s.stamp > options_.max_state_age) {
     ++counters_.mission_no_state;

@@ -62,7 +62,10 @@ std::string to_json(const RunStatsReport& r) {
       {"send_failures", c.send_failures},
       {"tick_p50_us", core::to_us(c.tick.p50)},
       {"tick_p99_us", core::to_us(c.tick.p99)},
-      {"tick_max_us", core::to_us(c.tick.max)}};
+      {"tick_max_us", core::to_us(c.tick.max)},
+      {"stop_ramp_ms", c.stop_ramp_ms},
+      {"stop_timeouts", c.stop_timeouts},
+      {"final_frames_sent", c.final_frames_sent}};
   const velodyne::LidarRxStats& l = r.lidar;
   const std::uint64_t packet_drops = l.foreign + l.wrong_size + l.truncated + l.decode_error_total();
   const std::uint64_t scan_drops = l.scans_queue_full + l.scans_no_buffer + l.scans_partial_dropped;

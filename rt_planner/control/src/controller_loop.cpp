@@ -93,10 +93,12 @@ TickOutput ControllerLoop::tick(Time now, const LoopInputs& in) noexcept {
   si.has_segment = have_segment_ && segment_valid_;
   si.segment_stamp = in.segment != nullptr ? in.segment->stamp : Time{};
   si.base = in.base;
+  si.shutdown = in.shutdown;
 
   requested_ = VelocityCommand{};
   bool solved = false;
-  if (si.has_segment && state_ok && !segment_complete_ && supervisor_.mode() != SupervisorMode::kEstop) {
+  if (si.has_segment && state_ok && !segment_complete_ && !in.shutdown &&
+      supervisor_.mode() != SupervisorMode::kEstop) {
     if (legged_) solve_with(*legged_, s, out);
     else solve_with(*aerial_, s, out);
     solved = out.solved;

@@ -48,6 +48,7 @@ std::string_view to_string(TransitionReason reason) noexcept {
     case TransitionReason::kNonFiniteCommand: return "non_finite_command";
     case TransitionReason::kStopComplete: return "stop_complete";
     case TransitionReason::kRecovered: return "recovered";
+    case TransitionReason::kShutdown: return "shutdown";
   }
   return "unknown";
 }
@@ -71,6 +72,7 @@ void Supervisor::transition(Time now, SupervisorMode to, TransitionReason reason
 }
 
 TransitionReason Supervisor::fault(Time now, const SupervisorInputs& in) const noexcept {
+  if (in.shutdown) return TransitionReason::kShutdown;
   const BaseStatus& b = in.base;
   if (!b.link_ok || now - b.heartbeat_stamp > options_.heartbeat_timeout)
     return TransitionReason::kLinkLost;

@@ -17,6 +17,16 @@ else()
   message(STATUS "stage_planner_route_mission_test skipped: nlohmann-json3-dev not found")
 endif()
 
+# Safe stops (docs/control.md "Stops"): SIGTERM ramp, e-stop hold and
+# recovery under both reset policies, against the base firmware simulator.
+if(TARGET stage::sim)
+  stage_add_test(stage_planner_safe_stop_test SOURCES safe_stop_test.cpp
+                 LIBS stage::core stage::fw stage::sim LABELS integration RESOURCE_LOCK sim_profile_ports TIMEOUT 180)
+  add_dependencies(stage_planner_safe_stop_test stage_planner)
+  target_include_directories(stage_planner_safe_stop_test PRIVATE
+    ${CMAKE_CURRENT_SOURCE_DIR}/../app ${CMAKE_CURRENT_SOURCE_DIR}/../../unit/app)
+endif()
+
 if(NOT TARGET stage_pcap)
   return()
 endif()

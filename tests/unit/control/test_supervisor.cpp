@@ -151,6 +151,26 @@ TEST_F(SupervisorTest, NonFiniteCommandStops) {
                          TransitionReason::kNonFiniteCommand);
 }
 
+TEST_F(SupervisorTest, ShutdownStopsAtConfiguredDeceleration) {
+  expect_controlled_stop([](SupervisorInputs& in) { in.shutdown = true; }, TransitionReason::kShutdown);
+}
+
+TEST_F(SupervisorTest, ShutdownNeverRecovers) {
+  Supervisor s(cfg_);
+  const VelocityCommand cmd{0.8, 0.0, 0.0, 0.5};
+  ASSERT_GT(cruise(s, cmd).command.vx_mps, 0.7);
+  SupervisorOutput out{};
+  for (int i = 0; i < 500; ++i) {  // 10 s of healthy inputs, still shutting down
+    now_ += period_;
+    SupervisorInputs in = healthy(cmd);
+    in.shutdown = true;
+    out = s.update(now_, in);
+  }
+  EXPECT_EQ(out.mode, SupervisorMode::kStopped);
+  EXPECT_EQ(linear_speed(out.command), 0.0);
+  EXPECT_EQ(out.command.yaw_rate_radps, 0.0);
+}
+
 TEST_F(SupervisorTest, EstopZeroesAtOnceAndLatchesUntilReset) {
   Supervisor s(cfg_);
   const VelocityCommand cmd{0.8, 0.0, 0.0, 0.5};

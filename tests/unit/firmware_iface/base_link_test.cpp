@@ -170,6 +170,92 @@ TEST_F(BaseLinkTest, EStopResetRequestedFromAnotherThreadRunsInUpdate) {
   EXPECT_EQ(link_.counters().estop_resets_accepted, 1u);
 }
 
+// E-stop recovery (docs/firmware_protocol.md section 5): the base reports
+// the link and the e-stop every 50 ms from `from_ms` to `to_ms`.
+void feed(BaseLink& link, BaseFrameEncoder& base, double from_ms, double to_ms, bool estop_active) {
+  for (double t = from_ms; t <= to_ms + 1e-9; t += 50.0) {
+    BaseHeartbeat hb = ready_heartbeat();
+    hb.estop_active = estop_active;
+    (void)link.on_frame(base.heartbeat(hb, at_ms(t)));
+    (void)link.on_frame(base.estop(EStop{estop_active, estop_active, false, false}, at_ms(t)));
+    (void)link.update(at_ms(t));
+  }
+}
+
+FirmwareConfig with_reset(EStopResetPolicy policy, double hold_ms) {
+  FirmwareConfig c{};
+  c.estop_reset = policy;
+  c.estop_release_hold = stage::core::from_ms(hold_ms);
+  return c;
+}
+
+TEST(BaseLinkEStopRecovery, OnReleaseTheLatchClearsOnceTheReleaseWasReportedForTheHold) {
+  BaseLink link(with_reset(EStopResetPolicy::kOnRelease, 1000));
+  BaseFrameEncoder base;
+  feed(link, base, 0, 100, false);
+  feed(link, base, 150, 400, true);
+  EXPECT_TRUE(link.status().estop_latched);
+  feed(link, base, 450, 1400, false);  // 950 ms of release: still held
+  EXPECT_TRUE(link.status().estop_latched);
+  EXPECT_FALSE(link.status().ok());
+  feed(link, base, 1450, 1450, false);  // 1000 ms
+  EXPECT_FALSE(link.status().estop_latched);
+  EXPECT_EQ(link.counters().estop_auto_resets, 1u);
+  EXPECT_EQ(link.counters().estop_resets_accepted, 1u);
+}
+
+TEST(BaseLinkEStopRecovery, APressDuringTheHoldStartsItAgain) {
+  BaseLink link(with_reset(EStopResetPolicy::kOnRelease, 500));
+  BaseFrameEncoder base;
+  feed(link, base, 0, 100, true);
+  feed(link, base, 150, 400, false);  // 250 ms released
+  feed(link, base, 450, 450, true);   // pressed again
+  feed(link, base, 500, 950, false);  // 450 ms since the second release
+  EXPECT_TRUE(link.status().estop_latched);
+  feed(link, base, 1000, 1000, false);  // 500 ms
+  EXPECT_FALSE(link.status().estop_latched);
+  EXPECT_EQ(link.counters().estop_latched, 1u);  // the second press found it still latched
+}
+
+TEST(BaseLinkEStopRecovery, ALostLinkDuringTheHoldStartsItAgain) {
+  BaseLink link(with_reset(EStopResetPolicy::kOnRelease, 500));
+  BaseFrameEncoder base;
+  feed(link, base, 0, 100, true);
+  feed(link, base, 150, 400, false);
+  // 400 ms of silence: the link is down, the e-stop state not fresh.
+  EXPECT_FALSE(link.update(at_ms(800)).link_up);
+  feed(link, base, 850, 1300, false);  // 450 ms of release since the link came back
+  EXPECT_TRUE(link.status().estop_latched);
+  feed(link, base, 1350, 1350, false);
+  EXPECT_FALSE(link.status().estop_latched);
+}
+
+TEST(BaseLinkEStopRecovery, WithTheOperatorPolicyOnlyAResetClearsTheLatch) {
+  BaseLink link(with_reset(EStopResetPolicy::kOperator, 500));
+  BaseFrameEncoder base;
+  feed(link, base, 0, 100, true);
+  feed(link, base, 150, 5000, false);  // released for ~5 s
+  EXPECT_TRUE(link.status().estop_latched);
+  EXPECT_EQ(link.counters().estop_auto_resets, 0u);
+  link.request_estop_reset_from_any_thread();
+  feed(link, base, 5050, 5050, false);
+  EXPECT_FALSE(link.status().estop_latched);
+  EXPECT_EQ(link.counters().estop_resets_accepted, 1u);
+}
+
+TEST(BaseLinkEStopRecovery, ConfigReadsThePolicyAndTheHold) {
+  FirmwareConfig c{};
+  stage::core::config::load_string("transport: udp_tunnel\nestop_reset: operator\nestop_release_hold_ms: 250\n",
+                                   "firmware.yaml", [&](stage::core::config::Node& n) { read_config(n, c); });
+  EXPECT_EQ(c.estop_reset, EStopResetPolicy::kOperator);
+  EXPECT_EQ(c.estop_release_hold, stage::core::from_ms(250));
+  EXPECT_EQ(FirmwareConfig{}.estop_reset, EStopResetPolicy::kOnRelease);
+  FirmwareConfig d{};
+  EXPECT_THROW(stage::core::config::load_string("transport: udp_tunnel\nestop_reset: whenever\n", "firmware.yaml",
+                                                [&](stage::core::config::Node& n) { read_config(n, d); }),
+               stage::core::config::ConfigError);
+}
+
 TEST_F(BaseLinkTest, AssemblesOneStateFromThreeFramesOfASample) {
   healthy(0);
   const RobotState& s = link_.latest_state();

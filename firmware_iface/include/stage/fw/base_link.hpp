@@ -69,6 +69,7 @@ struct LinkCounters {
   std::uint64_t estop_latched = 0;         ///< latch events
   std::uint64_t estop_resets_accepted = 0;
   std::uint64_t estop_resets_refused = 0;
+  std::uint64_t estop_auto_resets = 0;     ///< latches cleared by the base's held release (kOnRelease)
   std::uint64_t bus_off_events = 0;
 
   const KindCounters& of(MessageKind k) const noexcept { return kind[static_cast<std::size_t>(k)]; }
@@ -93,8 +94,10 @@ class BaseLink {
   FrameVerdict on_frame(const CanFrame& frame) noexcept;
 
   /// Owner thread, real-time safe. Applies the timeouts at `now`, handles a
-  /// pending cross-thread e-stop reset request, publishes LinkStatus and
-  /// counters, and returns the status.
+  /// pending cross-thread e-stop reset request, clears the e-stop latch when
+  /// the policy is kOnRelease and the base has reported the e-stop released
+  /// for estop_release_hold, publishes LinkStatus and counters, and returns
+  /// the status.
   const LinkStatus& update(core::Time now) noexcept;
 
   /// Owner thread, real-time safe: the transport's controller state.
@@ -155,6 +158,8 @@ class BaseLink {
   bool estop_frame_active_ = false;
   bool heartbeat_estop_active_ = false;
   core::Time last_estop_{};
+  bool releasing_ = false;     ///< the base reports the e-stop released, since release_since_
+  core::Time release_since_{};
   std::atomic<bool> reset_requested_{false};
 
   core::LatestValue<RobotState> state_box_;

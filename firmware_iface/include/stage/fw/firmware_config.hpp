@@ -16,6 +16,15 @@ enum class TransportKind : std::uint8_t {
   kUdpTunnel,  ///< CAN frames over UDP (simulator, hardware in the loop)
 };
 
+/// Who clears the planner's e-stop latch (docs/firmware_protocol.md section 5,
+/// "E-stop recovery"). In both, the base must first report the e-stop
+/// released: a fresh BASE_ESTOP with active = 0 and a heartbeat with
+/// estop_active = 0.
+enum class EStopResetPolicy : std::uint8_t {
+  kOnRelease,  ///< the base's release, reported without a break for estop_release_hold
+  kOperator,   ///< only an operator's reset request (SIGUSR1 to stage_planner)
+};
+
 struct FirmwareConfig {
   TransportKind transport = TransportKind::kSocketCan;
   std::string can_interface = "can0";      ///< SocketCAN interface name (<= 15 chars)
@@ -33,6 +42,10 @@ struct FirmwareConfig {
   /// Largest accepted forward jump of a rolling counter (1 = no frame may be
   /// lost); jumps of 8..15 are "stale" (older or repeated out of order).
   std::uint8_t max_counter_jump = 3;
+  EStopResetPolicy estop_reset = EStopResetPolicy::kOnRelease;
+  /// kOnRelease: how long the base must report the release (link up, e-stop
+  /// fresh and inactive) before the latch clears and the robot may move.
+  core::Duration estop_release_hold = core::from_ms(1000);
 
   core::Duration command_period = core::from_ms(20);            ///< PLANNER_VELOCITY_CMD, 50 Hz
   core::Duration planner_heartbeat_period = core::from_ms(100);  ///< PLANNER_HEARTBEAT, 10 Hz
@@ -42,7 +55,8 @@ struct FirmwareConfig {
 
 /// Keys: transport (socketcan|udp_tunnel), can_interface, udp.{bind_host,
 /// bind_port, peer_host, peer_port}, heartbeat_timeout_ms, state_timeout_ms,
-/// estop_timeout_ms, state_assembly_window_ms, max_counter_jump,
+/// estop_timeout_ms, state_assembly_window_ms, max_counter_jump, estop_reset
+/// (on_release|operator), estop_release_hold_ms,
 /// command_period_ms, planner_heartbeat_period_ms, rx_batch_frames.
 void read_config(core::config::Node& node, FirmwareConfig& out);
 

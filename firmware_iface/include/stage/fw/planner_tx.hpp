@@ -41,6 +41,13 @@ class PlannerTx {
   std::size_t tick(core::Time now, const VelocityCommand& cmd, const PlannerHeartbeat& hb,
                    std::span<CanFrame, kMaxFramesPerTick> out) noexcept;
 
+  /// The last frames before the controller exits (docs/firmware_protocol.md
+  /// section 2, "Orderly stop"): a zero velocity command and the heartbeat
+  /// `hb` (its stop_request set by the caller), both now, whatever the
+  /// schedule. Returns how many (2).
+  std::size_t final_frames(core::Time now, const PlannerHeartbeat& hb,
+                           std::span<CanFrame, kMaxFramesPerTick> out) noexcept;
+
   const EncoderCounters& counters() const noexcept { return encoder_.counters(); }
 
  private:

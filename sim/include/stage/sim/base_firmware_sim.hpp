@@ -254,6 +254,10 @@ class BaseFirmwareSim {
 
   /// As of the last on_frame/poll/set_estop/inject_fault/clear_fault.
   fw::BaseMode mode() const noexcept { return mode_; }
+  /// The planner's latest accepted PLANNER_VELOCITY_CMD (zero before the first).
+  const fw::VelocityCommand& last_command() const noexcept { return command_; }
+  /// The latest PLANNER_HEARTBEAT asks for a stop (stop_request or state FAULT).
+  bool planner_stop_requested() const noexcept { return planner_stop_; }
   bool estop_active() const noexcept { return estop_active_; }
   std::size_t active_fault_count() const noexcept { return fault_count_; }
   /// True when the planner heartbeat was seen and has since timed out.

@@ -7,7 +7,9 @@
 // open sockets, allocate, spawn threads; may throw) -> the threads run ->
 // request_stop() -> join(). A thread body gets a std::stop_token and a
 // Heartbeat; it calls heartbeat(now) at least once per `period` of its row
-// and returns soon after the stop is requested.
+// and returns soon after the stop is requested. An exception out of a body
+// is caught by the app: the process reports it, stops in order (the robot is
+// brought to rest) and exits 1 (docs/control.md, "Stops").
 #pragma once
 
 #include <functional>
@@ -76,6 +78,16 @@ class Component {
   virtual void request_stop() noexcept = 0;
   /// Waits until every thread returned. Called after request_stop().
   virtual void join() noexcept = 0;
+
+  /// True for a component that moves the robot (the controller): the app
+  /// stops and joins it first, while the sensors and the firmware link still
+  /// run, so that it can bring the robot to rest.
+  virtual bool drives_actuators() const noexcept { return false; }
+  /// Main thread: a thread of the process failed; the process is about to
+  /// stop (the controller stops the robot with reason planner_fault).
+  virtual void on_process_fault() noexcept {}
+  /// Main thread: the operator asked to clear a latched e-stop (SIGUSR1).
+  virtual void on_operator_estop_reset() noexcept {}
 };
 
 }  // namespace stage::app

@@ -8,6 +8,12 @@
 // empty: the supervisor holds the robot still (zero command) while the base
 // sees a live planner heartbeat. With a mission (planner.mission), the
 // planner thread writes the mission's segments into segment_box().
+// Stops (docs/control.md, "Stops"): request_stop() does not end the thread
+// at once; the supervisor ramps the robot to rest within its stop profile
+// (control.supervisor.decel_mps2, yaw_decel_radps2), then the thread sends a
+// zero command and the "stopping" planner heartbeat (stop_request) and
+// returns. on_process_fault() (another thread failed) stops the robot the
+// same way with reason planner_fault, the heartbeat degraded, then fault.
 // Not real-time safe itself (main thread); the thread body is.
 #pragma once
 
@@ -17,6 +23,7 @@
 #include <string_view>
 
 #include "stage/app/component.hpp"
+#include "stage/app/link_io.hpp"
 #include "stage/app/firmware_component.hpp"
 #include "stage/app/log.hpp"
 #include "stage/control/control_config.hpp"
@@ -28,6 +35,17 @@
 
 namespace stage::app {
 
+/// What the controller tells the planner each tick (keep-latest box): the
+/// supervisor's mode and the reason of its last transition (an e-stop, a lost
+/// link, a reset and the recovery after it), progress along the segment.
+struct ControllerFeedback {
+  core::Time stamp{};
+  control::SupervisorMode mode = control::SupervisorMode::kIdle;
+  control::TransitionReason reason = control::TransitionReason::kNone;
+  bool segment_complete = false;
+  double progress_m = 0.0;
+};
+
 class ControllerComponent final : public Component {
  public:
   /// `firmware` must be added to the App before this component.
@@ -37,9 +55,21 @@ class ControllerComponent final : public Component {
 
   std::string_view name() const noexcept override { return "controller"; }
   void start(ThreadLauncher& launcher) override;
+  /// Starts the orderly stop: the thread ramps the robot to rest, sends the
+  /// final frames and returns (at most stop_bound() after this call).
   void request_stop() noexcept override;
   /// Joins the thread and logs the loop's counters and tick latency.
   void join() noexcept override;
+  bool drives_actuators() const noexcept override { return true; }
+  void on_process_fault() noexcept override;
+
+  /// The longest orderly stop: the ramp from the limits at the stop profile's
+  /// decelerations, plus ten control periods. After it the thread sends the
+  /// final frames whatever the supervisor says (counted as stop_timeouts).
+  core::Duration stop_bound() const noexcept;
+
+  /// The planner reads the controller's feedback here (any one thread).
+  const core::LatestValue<ControllerFeedback>& feedback_box() const noexcept { return feedback_box_; }
 
   /// The planner writes the segment to follow here (any one thread).
   core::LatestValue<control::PathSegment>& segment_box() noexcept { return segment_box_; }
@@ -48,6 +78,9 @@ class ControllerComponent final : public Component {
   struct TxCounters {
     std::atomic<std::uint64_t> frames_sent{0};
     std::atomic<std::uint64_t> send_failures{0};
+    std::atomic<std::int64_t> stop_ramp_ns{-1};      ///< stop request -> at rest; -1: no orderly stop
+    std::atomic<std::uint64_t> stop_timeouts{0};     ///< the ramp did not end within stop_bound()
+    std::atomic<std::uint64_t> final_frames_sent{0}; ///< zero command + stopping heartbeat
   };
 
   /// What stage_planner --stats-out reports about this thread. Call after
@@ -58,6 +91,9 @@ class ControllerComponent final : public Component {
     core::LatencyHistogram::Summary tick{};
     std::uint64_t frames_sent = 0;
     std::uint64_t send_failures = 0;
+    double stop_ramp_ms = -1.0;       ///< stop request -> robot at rest; -1: no orderly stop ran
+    std::uint64_t stop_timeouts = 0;
+    std::uint64_t final_frames_sent = 0;
   };
   RunStats run_stats() const;
 
@@ -69,8 +105,11 @@ class ControllerComponent final : public Component {
   std::unique_ptr<control::ControllerLoop> loop_;
   std::unique_ptr<fw::PlannerTx> tx_;
   core::LatestValue<control::PathSegment> segment_box_;
+  core::LatestValue<ControllerFeedback> feedback_box_;
   TxCounters tx_counters_;
-  std::atomic<bool> stop_{false};
+  std::atomic<bool> shutdown_{false};       ///< request_stop(): ramp to rest
+  std::atomic<bool> planner_fault_{false};  ///< on_process_fault()
+  std::atomic<bool> done_{false};           ///< the ramp ended: leave the loop
   core::RtThread thread_;
   bool started_ = false;
 };

@@ -32,6 +32,11 @@ class FirmwareComponent final : public Component {
   void request_stop() noexcept override;
   /// Joins fw_rx and logs the link's final status and counters.
   void join() noexcept override;
+  /// SIGUSR1: asks the link to clear a latched e-stop at fw_rx's next update
+  /// (refused and counted while the base still reports it active or stale).
+  void on_operator_estop_reset() noexcept override {
+    if (link_) link_->request_estop_reset_from_any_thread();
+  }
 
   /// Null before start().
   const fw::BaseLink* link() const noexcept { return link_.get(); }

@@ -115,6 +115,9 @@ class PlannerComponent final : public Component {
   bool take_scans(const Heartbeat* alive) noexcept;
   void integrate(const velodyne::Scan& scan) noexcept;
   /// One mission update at `now` (no-op without a mission).
+  /// The controller's feedback: logs its mode changes (an e-stop, a stop, the
+  /// recovery) and holds the mission's stall clock while it holds the robot.
+  void follow_controller(core::Time now);
   void run_mission(core::Time now);
   void checkpoint();
 
@@ -132,6 +135,8 @@ class PlannerComponent final : public Component {
   Counters counters_{};
   std::optional<explore::Route> route_{};
   ControllerComponent* controller_ = nullptr;
+  ControllerFeedback feedback_{};  ///< the controller's latest (mode, reason)
+  bool have_feedback_ = false;
   std::unique_ptr<explore::RouteMission> mission_;
   explore::MissionState logged_state_ = explore::MissionState::kIdle;
   std::size_t logged_reached_ = 0;

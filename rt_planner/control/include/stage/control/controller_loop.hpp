@@ -31,6 +31,7 @@ struct LoopInputs {
   RobotState state{};
   const PathSegment* segment = nullptr;  ///< latest segment; nullptr: none yet
   BaseStatus base{};
+  bool shutdown = false;  ///< the process is stopping: ramp to rest (Supervisor), no recovery
 };
 
 /// What one tick produced.

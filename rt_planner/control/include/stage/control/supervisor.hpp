@@ -6,6 +6,8 @@
 //    rate at yaw_decel_radps2), then holds zero until the fault clears;
 //  - an e-stop gives zero at once and stays latched until estop_reset while
 //    the e-stop is no longer asserted;
+//  - a shutdown (the process is stopping) is a controlled stop that never
+//    recovers: the robot comes to rest before the controller thread exits;
 //  - every output is clamped to the configured limits and acceleration, and
 //    is always finite;
 //  - every mode transition is recorded as {time, from, to, reason} into a
@@ -46,7 +48,8 @@ enum class TransitionReason : std::uint8_t {
   kSolverFailure,
   kNonFiniteCommand,
   kStopComplete,
-  kRecovered
+  kRecovered,
+  kShutdown
 };
 
 std::string_view to_string(SupervisorMode mode) noexcept;
@@ -62,6 +65,7 @@ struct SupervisorInputs {
   BaseStatus base{};
   bool solver_ok = true;       ///< false when the NMPC failed this tick
   VelocityCommand requested{}; ///< the NMPC's command (used only while tracking)
+  bool shutdown = false;       ///< the process is stopping: controlled stop, no recovery
 };
 
 struct SupervisorOutput {

@@ -104,6 +104,11 @@ class RouteMission {
   /// the hold segment. Real-time safe.
   void abort() noexcept;
 
+  /// The controller holds the robot (e-stop, lost link, a controlled stop):
+  /// no progress is expected, so the stall clock (stall_timeout) restarts at
+  /// `now`. Call every iteration while it holds. Real-time safe.
+  void hold_progress_clock(core::Time now) noexcept { best_time_ = now; }
+
   MissionState state() const noexcept { return state_; }
   /// Index of the next waypoint to reach; waypoint_count() once complete.
   std::size_t next_waypoint() const noexcept { return next_; }

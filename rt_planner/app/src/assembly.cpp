@@ -1,0 +1,40 @@
+// stage_planner's component assembly: see stage/app/assembly.hpp.
+#include "stage/app/assembly.hpp"
+
+#include <memory>
+#include <utility>
+
+namespace stage::app {
+
+Assembly add_components(App& app, const Logger& log, std::optional<explore::Route> route) {
+  const AppConfig& cfg = app.config();
+  Assembly a;
+  if (cfg.firmware) {
+    auto c = std::make_unique<FirmwareComponent>(*cfg.firmware, log);
+    a.firmware = c.get();
+    app.add_component(std::move(c));
+  }
+  if (cfg.lidar) {
+    auto c = std::make_unique<LidarComponent>(*cfg.lidar, log);
+    a.lidar = c.get();
+    app.add_component(std::move(c));
+  }
+  if (cfg.control && a.firmware != nullptr) {
+    auto c = std::make_unique<ControllerComponent>(*cfg.control, a.firmware, *cfg.firmware, log);
+    a.controller = c.get();
+    app.add_component(std::move(c));
+  }
+  if (cfg.map && a.lidar != nullptr) {
+    // Started after lidar, firmware and controller, whose boxes it uses.
+    auto c = std::make_unique<PlannerComponent>(cfg.planner.value_or(PlannerOptions{}), *cfg.map, a.lidar,
+                                                a.firmware, log);
+    if (route) c->set_mission(std::move(*route), a.controller);
+    a.planner = c.get();
+    app.add_component(std::move(c));
+  } else if (route) {
+    log.warn("mission: no planner thread in this configuration (needs map: and lidar:); the route is not run");
+  }
+  return a;
+}
+
+}  // namespace stage::app
