@@ -8,6 +8,8 @@ name, real time, items/s and every user counter.
 import json
 import sys
 
+from doc_paths import rel
+
 
 def fmt(v):
     if isinstance(v, float):
@@ -22,7 +24,7 @@ def main(paths):
         with open(path) as f:
             data = json.load(f)
         ctx = data.get("context", {})
-        print(f"\n### {path}\n")
+        print(f"\n### {rel(path)}\n")
         print(f"host: {ctx.get('host_name', '?')}, {ctx.get('num_cpus', '?')} CPUs @ "
               f"{ctx.get('mhz_per_cpu', '?')} MHz, build {ctx.get('library_build_type', '?')}, "
               f"{ctx.get('date', '')}\n")

@@ -1,8 +1,13 @@
 #!/usr/bin/env python3
 """Assembles docs/performance.md from the summary below and each component's
 benchmark section (docs/perf/*.md): headings are shifted one level down so
-that every section sits under one title. Usage: make_performance_doc.py."""
+that every section sits under one title. Usage: make_performance_doc.py.
+Refuses (exit 1) when a section holds an absolute path of a machine: paths in
+the docs are relative to the repository (scripts/doc_paths.py)."""
 import pathlib
+import sys
+
+from doc_paths import absolute_paths
 
 root = pathlib.Path(__file__).resolve().parent.parent
 parts = [("Velodyne VLP-16 driver", "velodyne.md"), ("World model", "map.md"),
@@ -19,5 +24,10 @@ for title, name in parts:
             in_code = not in_code
         shifted.append("#" + line if (line.startswith("#") and not in_code) else line)
     out.append(f"\n## {title}\n" + "\n".join(shifted).rstrip() + "\n")
-(root / "docs/performance.md").write_text("\n".join(out))
+text = "\n".join(out)
+bad = absolute_paths(text)
+if bad:
+    sys.exit("make_performance_doc: absolute paths in docs/perf/*.md (make them relative to the repository): "
+             + ", ".join(sorted(set(bad))))
+(root / "docs/performance.md").write_text(text)
 print("wrote docs/performance.md")
