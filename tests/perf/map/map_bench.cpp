@@ -1,17 +1,26 @@
-// Benchmarks of stage::map (issue "World model on OctoMap", item 10).
+// Benchmarks of stage::map; what they measure and the figures: docs/perf/map.md
+// ("What is measured", "Results").
 //
 // BM_Integrate/<impl>/<res>/<world>: latency per VLP-16 revolution (16 rings
-//   x 1800 azimuths) of stock OcTree::insertPointCloud (lazy_eval=false,
-//   discretize=false) and of WorldModel::insert_rays (local grid + batched
-//   write-back; the periodic flush is inside the measured scans) on the same
-//   world-frame rays. Worlds: a procedural tunnel (cylinder + floor) and
-//   geb079.bt (a real building, OcTree::castRay). Each iteration is one pass
-//   over a fresh map; counters p50_ms / p99_ms / max_ms / mean_ms come from
-//   the per-scan times; local_grid also reports mismatch_pct, the share of
-//   touched voxels classified differently from stock.
+//   x 1800 azimuths) on the same world-frame rays, kIntegrateIterations
+//   passes over a fresh map for every <impl>:
+//   - stock_default: OcTree::insertPointCloud(lazy_eval=false,
+//     discretize=false), stock's default (inner nodes updated and pruned per
+//     voxel);
+//   - stock_best: insertPointCloud(lazy_eval=true, discretize=true) and one
+//     OcTree::updateInnerOccupancy() per revolution, stock at its best
+//     comparable use;
+//   - local_grid: WorldModel::insert_rays (local grid + batched write-back;
+//     the periodic flushes and the final flush to M_G are inside the measured
+//     revolutions: the final one is added to the last revolution).
+//   Worlds: a procedural tunnel (cylinder + floor) and geb079.bt (a real
+//   building, OcTree::castRay). Counters p50_ms / p99_ms / max_ms / mean_ms
+//   come from the per-scan times; mismatch_pct is the share of touched voxels
+//   (stock_default's update sets) classified differently from stock_default,
+//   local_grid also reports mismatch_best_pct against stock_best.
 // BM_FrontierUpdate/<small|large>: WorldModel::update_frontiers per scan on a
-//   fresh map and on a map pre-filled with a long explored tunnel (tree_nodes
-//   counter shows the size ratio).
+//   fresh map and on a map pre-filled with an explored tunnel network around
+//   the robot's path (tree_nodes counter shows the size ratio).
 // BM_Gain/<res>, BM_SegmentFree/<res>: planner queries in a warm window.
 #include <benchmark/benchmark.h>
 
@@ -22,7 +31,6 @@
 #include <filesystem>
 #include <map>
 #include <memory>
-#include <random>
 #include <string>
 #include <vector>
 
@@ -135,7 +143,49 @@ const Sequence* sequence_for(const std::string& world) {
   return world == "tunnel" ? &tunnel_sequence() : geb079_sequence();
 }
 
-void BM_IntegrateStock(benchmark::State& state, double res, std::string world) {
+// The same number of passes for every implementation (docs/perf/map.md).
+constexpr int kIntegrateIterations = 2;
+
+enum class StockMode { kDefault, kBest };
+
+void insert_stock(octomap::OcTree& tree, const octomap::Pointcloud& cloud, const octomap::point3d& origin,
+                  StockMode mode) {
+  if (mode == StockMode::kBest) {
+    tree.insertPointCloud(cloud, origin, kMaxRange, /*lazy_eval=*/true, /*discretize=*/true);
+    tree.updateInnerOccupancy();
+  } else {
+    tree.insertPointCloud(cloud, origin, kMaxRange, /*lazy_eval=*/false, /*discretize=*/false);
+  }
+}
+
+// Untimed reference trees of one sequence, built once per (res, world): stock
+// in both modes, and the union of stock_default's per-scan update sets.
+struct StockReference {
+  std::unique_ptr<octomap::OcTree> default_tree;
+  std::unique_ptr<octomap::OcTree> best_tree;
+  octomap::KeySet touched;
+};
+
+const StockReference& stock_reference(const Sequence& seq, const MapConfig& c, const std::string& key) {
+  static std::map<std::string, StockReference> refs;
+  StockReference& ref = refs[key];
+  if (!ref.default_tree) {
+    ref.default_tree = testing::make_stock_tree(c);
+    ref.best_tree = testing::make_stock_tree(c);
+    for (const auto& rays : seq.rays) {
+      octomap::point3d origin;
+      const octomap::Pointcloud cloud = testing::to_cloud(rays, origin);
+      testing::add_touched(*ref.default_tree, cloud, origin, kMaxRange, ref.touched);
+      insert_stock(*ref.default_tree, cloud, origin, StockMode::kDefault);
+      insert_stock(*ref.best_tree, cloud, origin, StockMode::kBest);
+    }
+  }
+  return ref;
+}
+
+std::string reference_key(double res, const std::string& world) { return std::to_string(res) + "/" + world; }
+
+void BM_IntegrateStock(benchmark::State& state, double res, std::string world, StockMode mode) {
   const Sequence* seq = sequence_for(world);
   if (seq == nullptr) {
     state.SkipWithError("geb079.bt not found");
@@ -144,25 +194,31 @@ void BM_IntegrateStock(benchmark::State& state, double res, std::string world) {
   const MapConfig c = bench_config(res, world == "tunnel");
   std::vector<double> per_scan;
   double wall_total = 0.0;
+  std::unique_ptr<octomap::OcTree> tree;
   for (auto _ : state) {
-    auto tree = testing::make_stock_tree(c);
+    tree = testing::make_stock_tree(c);
     double total = 0.0;
     for (const auto& rays : seq->rays) {
       octomap::point3d origin;
       const octomap::Pointcloud cloud = testing::to_cloud(rays, origin);
       const Stamp t0 = now_stamp();
-      tree->insertPointCloud(cloud, origin, kMaxRange, false, false);
+      insert_stock(*tree, cloud, origin, mode);
       const double ms = ms_since(t0);
       wall_total += wall_ms_since(t0);
       per_scan.push_back(ms);
       total += ms;
     }
     state.SetIterationTime(total / 1000.0);
-    state.counters["tree_nodes"] = static_cast<double>(tree->size());
   }
+  state.counters["tree_nodes"] = static_cast<double>(tree->size());
   state.counters["wall_mean_ms"] = wall_total / static_cast<double>(std::max<std::size_t>(1, per_scan.size()));
   set_latency_counters(state, per_scan);
   state.counters["points_per_scan"] = static_cast<double>(seq->points) / static_cast<double>(seq->rays.size());
+  // Classification against stock_default (untimed; 0 for stock_default itself).
+  const StockReference& ref = stock_reference(*seq, c, reference_key(res, world));
+  const testing::Mismatch mm = testing::compare(*ref.default_tree, *tree, ref.touched);
+  state.counters["mismatch_pct"] = mm.percent();
+  state.counters["touched_voxels"] = static_cast<double>(mm.touched);
 }
 
 void BM_IntegrateLocalGrid(benchmark::State& state, double res, std::string world) {
@@ -174,6 +230,7 @@ void BM_IntegrateLocalGrid(benchmark::State& state, double res, std::string worl
   const MapConfig c = bench_config(res, world == "tunnel");
   std::vector<double> per_scan;
   std::vector<double> frontier_ms;
+  std::vector<double> final_flush_ms;
   double wall_total = 0.0;
   std::unique_ptr<WorldModel> map;
   for (auto _ : state) {
@@ -190,64 +247,84 @@ void BM_IntegrateLocalGrid(benchmark::State& state, double res, std::string worl
       per_scan.push_back(ms);
       total += ms;
     }
+    // The final write-back to M_G (stock's tree holds every scan at this
+    // point): timed, and counted in the last revolution.
+    const Stamp t2 = now_stamp();
+    map->flush();
+    const double flush_ms = ms_since(t2);
+    wall_total += wall_ms_since(t2);
+    per_scan.back() += flush_ms;
+    final_flush_ms.push_back(flush_ms);
+    total += flush_ms;
     state.SetIterationTime(total / 1000.0);
   }
   state.counters["wall_mean_ms"] = wall_total / static_cast<double>(std::max<std::size_t>(1, per_scan.size()));
   set_latency_counters(state, per_scan);
   set_latency_counters(state, frontier_ms, "frontier_");
-  // Classification mismatch against stock on the touched voxels (untimed).
-  map->flush();
-  auto stock = testing::make_stock_tree(c);
-  octomap::KeySet touched;
-  for (const auto& rays : seq->rays) {
-    octomap::point3d origin;
-    const octomap::Pointcloud cloud = testing::to_cloud(rays, origin);
-    testing::add_touched(*stock, cloud, origin, kMaxRange, touched);
-    stock->insertPointCloud(cloud, origin, kMaxRange, false, false);
-  }
-  const testing::Mismatch mm = testing::compare(*stock, *map, touched);
+  set_latency_counters(state, final_flush_ms, "final_flush_");
+  // Classification against both stock modes on the touched voxels (untimed).
+  const StockReference& ref = stock_reference(*seq, c, reference_key(res, world));
+  const testing::Mismatch mm = testing::compare(*ref.default_tree, *map, ref.touched);
   state.counters["mismatch_pct"] = mm.percent();
+  state.counters["mismatch_best_pct"] = testing::compare(*ref.best_tree, *map, ref.touched).percent();
   state.counters["touched_voxels"] = static_cast<double>(mm.touched);
   state.counters["tree_nodes"] = static_cast<double>(map->tree().size());
   state.counters["frontiers"] = static_cast<double>(map->frontier_count());
 }
 
-// Frontier update latency per scan with M_G small vs large.
+// Large M_G for BM_FrontierUpdate: an explored tunnel network around the
+// robot's path, as the map of a mission that has come along the measured
+// tunnel. The measured tunnel (the same world as tunnel_sequence) is explored
+// from x = -kNetworkBack_m up to the robot's start at x = 0 (scans every
+// kPrefillStep_m up to x = -kMaxRange, so the explored part ends at the
+// start): the measured scans' rear half lands in explored ground, the front
+// half in unknown ground next to it. Four parallel drifts at y = +-10 m and
+// +-20 m run from x = -kNetworkBack_m to x = +kNetworkAhead_m, past both sides
+// of the measured path. Deterministic (no random numbers).
+constexpr double kNetworkBack_m = 300.0;
+constexpr double kNetworkAhead_m = 100.0;
+constexpr double kPrefillStep_m = 4.0;
+
+void prefill_tunnel(WorldModel& m, double y, double x_from, double x_to) {
+  const auto world = testing::tunnel(2.5, 1.5);
+  // The drift's world is the tunnel shifted to y: cast from the shifted origin.
+  const testing::RayCaster shifted = [&](const Eigen::Vector3d& o, const Eigen::Vector3d& d) {
+    return world(o - Eigen::Vector3d(0.0, y, 0.0), d);
+  };
+  for (double x = x_from; x <= x_to; x += kPrefillStep_m) {
+    const Eigen::Isometry3d T = testing::pose_at(x, y, 0.8);
+    IntegrateStatus st = m.insert_rays(to_rays(testing::make_scan(shifted, [&](double) { return T; }), T));
+    m.update_frontiers(st);
+  }
+}
+
+void prefill_network(WorldModel& m) {
+  prefill_tunnel(m, 0.0, -kNetworkBack_m, -kMaxRange);
+  for (const double y : {-20.0, -10.0, 10.0, 20.0}) prefill_tunnel(m, y, -kNetworkBack_m, kNetworkAhead_m);
+  m.flush();
+}
+
+// Frontier update latency per scan with M_G small (fresh) vs large (the
+// network above). The frontier work per scan follows the voxels whose class
+// changed (changed_per_scan); us_per_changed is the cost per such voxel.
 void BM_FrontierUpdate(benchmark::State& state, bool large) {
   MapConfig c = bench_config(0.2, true);
   c.max_tree_nodes = 100'000'000;
   c.max_frontiers = std::size_t{1} << 22;
   std::unique_ptr<WorldModel> map;
-  // The pre-fill is a large explored area far from the measured tunnel
-  // (x 300..500 m, y -100..100 m): 200k random 1 m rays (free voxels and an
-  // occupied end each), deterministic (seeded).
-  const auto prefill = [&](WorldModel& m) {
-    std::mt19937 rng(7);
-    std::uniform_real_distribution<float> ux(300.0f, 500.0f);
-    std::uniform_real_distribution<float> uy(-100.0f, 100.0f);
-    std::uniform_real_distribution<float> uz(0.0f, 6.0f);
-    std::normal_distribution<float> dir(0.0f, 1.0f);
-    std::vector<WorldRay> rays(20000);
-    for (int batch = 0; batch < 10; ++batch) {
-      for (WorldRay& r : rays) {
-        r.origin = Eigen::Vector3f(ux(rng), uy(rng), uz(rng));
-        const Eigen::Vector3f d = Eigen::Vector3f(dir(rng), dir(rng), dir(rng)).normalized();
-        r.end = r.origin + d;
-      }
-      IntegrateStatus st = m.insert_rays(rays);
-      m.update_frontiers(st);
-    }
-    m.flush();
-  };
   std::vector<double> ms;
+  double changed = 0.0;
+  std::size_t prefill_nodes = 0;
+  std::size_t prefill_frontiers = 0;
   for (auto _ : state) {
-    state.PauseTiming();
     map = std::make_unique<WorldModel>(c);
-    if (large) prefill(*map);
-    state.ResumeTiming();
+    if (large) prefill_network(*map);
+    prefill_nodes = map->tree().size();
+    prefill_frontiers = map->frontier_count();
     double total = 0.0;
     for (const auto& rays : tunnel_sequence().rays) {
       IntegrateStatus st = map->insert_rays(rays);
+      changed += static_cast<double>(st.changed_voxels);
       const Stamp t0 = now_stamp();
       map->update_frontiers(st);
       const double v = ms_since(t0);
@@ -257,6 +334,13 @@ void BM_FrontierUpdate(benchmark::State& state, bool large) {
     state.SetIterationTime(total / 1000.0);
   }
   set_latency_counters(state, ms);
+  double sum_ms = 0.0;
+  for (const double v : ms) sum_ms += v;
+  const auto scans = static_cast<double>(std::max<std::size_t>(1, ms.size()));
+  state.counters["changed_per_scan"] = changed / scans;
+  state.counters["us_per_changed"] = changed > 0.0 ? 1000.0 * sum_ms / changed : 0.0;
+  state.counters["prefill_tree_nodes"] = static_cast<double>(prefill_nodes);
+  state.counters["prefill_frontiers"] = static_cast<double>(prefill_frontiers);
   map->flush();
   state.counters["frontier_overflow"] = static_cast<double>(map->stats().frontier_overflow);
   state.counters["tree_nodes"] = static_cast<double>(map->tree().size());
@@ -308,10 +392,14 @@ void register_all() {
     for (const double res : {0.2, 0.1}) {
       char name[64];
       std::snprintf(name, sizeof(name), "%.1f/%s", res, world.c_str());
-      benchmark::RegisterBenchmark((std::string("BM_Integrate/stock/") + name).c_str(), BM_IntegrateStock, res, world)
-          ->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1);
+      benchmark::RegisterBenchmark((std::string("BM_Integrate/stock_default/") + name).c_str(), BM_IntegrateStock, res,
+                                   world, StockMode::kDefault)
+          ->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(kIntegrateIterations);
+      benchmark::RegisterBenchmark((std::string("BM_Integrate/stock_best/") + name).c_str(), BM_IntegrateStock, res,
+                                   world, StockMode::kBest)
+          ->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(kIntegrateIterations);
       benchmark::RegisterBenchmark((std::string("BM_Integrate/local_grid/") + name).c_str(), BM_IntegrateLocalGrid, res, world)
-          ->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(2);
+          ->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(kIntegrateIterations);
     }
   }
   benchmark::RegisterBenchmark("BM_FrontierUpdate/small/0.2/tunnel", BM_FrontierUpdate, false)

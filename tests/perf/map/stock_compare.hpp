@@ -50,14 +50,19 @@ struct Mismatch {
   double percent() const { return touched == 0 ? 0.0 : 100.0 * static_cast<double>(differing) / static_cast<double>(touched); }
 };
 
-/// Compares classifications (after model.flush()).
-inline Mismatch compare(const octomap::OcTree& stock, const WorldModel& model, const octomap::KeySet& touched) {
+/// Compares the classifications of two trees on the touched voxels.
+inline Mismatch compare(const octomap::OcTree& stock, const octomap::OcTree& other, const octomap::KeySet& touched) {
   Mismatch m;
   for (const octomap::OcTreeKey& k : touched) {
     ++m.touched;
-    if (classify(stock, k) != classify(model.tree(), k)) ++m.differing;
+    if (classify(stock, k) != classify(other, k)) ++m.differing;
   }
   return m;
+}
+
+/// Compares classifications (after model.flush()).
+inline Mismatch compare(const octomap::OcTree& stock, const WorldModel& model, const octomap::KeySet& touched) {
+  return compare(stock, model.tree(), touched);
 }
 
 }  // namespace stage::map::testing
