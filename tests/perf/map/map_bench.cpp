@@ -148,14 +148,18 @@ constexpr int kIntegrateIterations = 2;
 
 enum class StockMode { kDefault, kBest };
 
-void insert_stock(octomap::OcTree& tree, const octomap::Pointcloud& cloud, const octomap::point3d& origin,
-                  StockMode mode) {
-  if (mode == StockMode::kBest) {
-    tree.insertPointCloud(cloud, origin, kMaxRange, /*lazy_eval=*/true, /*discretize=*/true);
-    tree.updateInnerOccupancy();
-  } else {
+// Returns the thread CPU ms of updateInnerOccupancy (stock_best's share
+// that walks the whole tree; 0 for stock_default).
+double insert_stock(octomap::OcTree& tree, const octomap::Pointcloud& cloud, const octomap::point3d& origin,
+                    StockMode mode) {
+  if (mode == StockMode::kDefault) {
     tree.insertPointCloud(cloud, origin, kMaxRange, /*lazy_eval=*/false, /*discretize=*/false);
+    return 0.0;
   }
+  tree.insertPointCloud(cloud, origin, kMaxRange, /*lazy_eval=*/true, /*discretize=*/true);
+  const Stamp t0 = now_stamp();
+  tree.updateInnerOccupancy();
+  return ms_since(t0);
 }
 
 // Untimed reference trees of one sequence, built once per (res, world): stock
@@ -193,6 +197,7 @@ void BM_IntegrateStock(benchmark::State& state, double res, std::string world, S
   }
   const MapConfig c = bench_config(res, world == "tunnel");
   std::vector<double> per_scan;
+  std::vector<double> inner_ms;
   double wall_total = 0.0;
   std::unique_ptr<octomap::OcTree> tree;
   for (auto _ : state) {
@@ -202,7 +207,7 @@ void BM_IntegrateStock(benchmark::State& state, double res, std::string world, S
       octomap::point3d origin;
       const octomap::Pointcloud cloud = testing::to_cloud(rays, origin);
       const Stamp t0 = now_stamp();
-      insert_stock(*tree, cloud, origin, mode);
+      inner_ms.push_back(insert_stock(*tree, cloud, origin, mode));
       const double ms = ms_since(t0);
       wall_total += wall_ms_since(t0);
       per_scan.push_back(ms);
@@ -213,6 +218,7 @@ void BM_IntegrateStock(benchmark::State& state, double res, std::string world, S
   state.counters["tree_nodes"] = static_cast<double>(tree->size());
   state.counters["wall_mean_ms"] = wall_total / static_cast<double>(std::max<std::size_t>(1, per_scan.size()));
   set_latency_counters(state, per_scan);
+  if (mode == StockMode::kBest) set_latency_counters(state, inner_ms, "inner_occupancy_");
   state.counters["points_per_scan"] = static_cast<double>(seq->points) / static_cast<double>(seq->rays.size());
   // Classification against stock_default (untimed; 0 for stock_default itself).
   const StockReference& ref = stock_reference(*seq, c, reference_key(res, world));
