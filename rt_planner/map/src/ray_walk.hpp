@@ -28,12 +28,16 @@ inline bool key_checked(const octomap::OcTree& tree, const octomap::point3d& p, 
 /// point is outside the tree's key range. Real-time safe.
 template <class Visit>
 bool walk_ray(const octomap::OcTree& tree, const octomap::point3d& origin, const octomap::point3d& end,
-              Visit&& visit) noexcept {
-  octomap::OcTreeKey key_origin;
-  octomap::OcTreeKey key_end;
-  if (!key_checked(tree, origin, key_origin) || !key_checked(tree, end, key_end)) return false;
-  if (key_origin == key_end) return true;
-  if (!visit(key_origin)) return true;
+              Visit&& visit) noexcept;
+
+/// walk_ray with the keys of `origin` and `end` already computed by
+/// key_checked (the scan integration reuses them: one origin per scan, the
+/// end key is the hit voxel's).
+template <class Visit>
+void walk_ray_keys(const octomap::OcTree& tree, const octomap::point3d& origin, const octomap::OcTreeKey& key_origin,
+                   const octomap::point3d& end, const octomap::OcTreeKey& key_end, Visit&& visit) noexcept {
+  if (key_origin == key_end) return;
+  if (!visit(key_origin)) return;
 
   octomap::point3d direction = end - origin;
   const float length = static_cast<float>(direction.norm());
@@ -89,6 +93,15 @@ bool walk_ray(const octomap::OcTree& tree, const octomap::point3d& origin, const
                                   static_cast<octomap::key_type>(kz))))
       break;
   }
+}
+
+template <class Visit>
+bool walk_ray(const octomap::OcTree& tree, const octomap::point3d& origin, const octomap::point3d& end,
+              Visit&& visit) noexcept {
+  octomap::OcTreeKey key_origin;
+  octomap::OcTreeKey key_end;
+  if (!key_checked(tree, origin, key_origin) || !key_checked(tree, end, key_end)) return false;
+  walk_ray_keys(tree, origin, key_origin, end, key_end, visit);
   return true;
 }
 

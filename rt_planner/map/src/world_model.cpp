@@ -461,22 +461,39 @@ IntegrateStatus WorldModel::insert_rays(std::span<const WorldRay> rays) noexcept
 
   const double max_hit = config_.max_hit_range_m;
   const double max_free = config_.max_free_range_m;
+  // Keys are computed once per point: the origin's once per run of rays with
+  // the same origin (a whole scan without deskew), the end's once for the
+  // walk and the hit.
+  Eigen::Vector3f last_origin = Eigen::Vector3f::Zero();
+  bool have_origin = false;
+  bool origin_ok = false;
+  octomap::OcTreeKey ko;
   for (const WorldRay& r : rays) {
     const octomap::point3d o = to_point(r.origin);
     const octomap::point3d p = to_point(r.end);
+    if (!have_origin || r.origin != last_origin) {
+      origin_ok = detail::key_checked(*tree_, o, ko);
+      last_origin = r.origin;
+      have_origin = true;
+    }
     const double d = (p - o).norm();
     const bool hit = d <= max_hit;
-    octomap::point3d free_end = p;
-    if (d > max_free) free_end = o + (p - o).normalized() * static_cast<float>(max_free);
+    const bool truncated = d > max_free;
+    const octomap::point3d free_end = truncated ? o + (p - o).normalized() * static_cast<float>(max_free) : p;
     ++st.rays;
-    const bool walked = detail::walk_ray(*tree_, o, free_end, [&](const octomap::OcTreeKey& k) {
-      mark(k, false);
-      return true;
-    });
+    octomap::OcTreeKey kf;
+    const bool free_end_ok = detail::key_checked(*tree_, free_end, kf);
+    const bool walked = origin_ok && free_end_ok;
+    if (walked) {
+      detail::walk_ray_keys(*tree_, o, ko, free_end, kf, [&](const octomap::OcTreeKey& k) {
+        mark(k, false);
+        return true;
+      });
+    }
     bool counted = !walked;
     if (hit) {
-      octomap::OcTreeKey ke;
-      if (detail::key_checked(*tree_, p, ke)) {
+      octomap::OcTreeKey ke = kf;
+      if (truncated ? detail::key_checked(*tree_, p, ke) : free_end_ok) {
         mark(ke, true);
       } else {
         counted = true;
