@@ -1,5 +1,5 @@
-// Checkpoints of M_G and its frontier set (issue "World model on OctoMap",
-// item 8). File layout, little-endian:
+// Checkpoints of M_G and its frontier set (docs/world_model.md,
+// "Checkpoints"). File layout, little-endian:
 //   header (48 bytes): magic "STGMAPCK", u32 version, u32 header size,
 //     f64 resolution [m], u64 tree bytes, u64 frontier count,
 //     u32 CRC32 of the payload, u32 CRC32 of the preceding header bytes

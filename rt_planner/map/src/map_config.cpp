@@ -1,4 +1,4 @@
-// Loading and validation of MapConfig (issue "World model on OctoMap", item 9).
+// Loading and validation of MapConfig (docs/world_model.md, "Configuration").
 #include "stage/map/map_config.hpp"
 
 #include <algorithm>

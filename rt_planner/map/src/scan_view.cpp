@@ -1,4 +1,4 @@
-// Scan to world conversion with deskew (issue "World model on OctoMap", item 1).
+// Scan to world conversion with deskew (docs/world_model.md, "Adapter from the Velodyne driver").
 #include "stage/map/scan_view.hpp"
 
 #include <algorithm>

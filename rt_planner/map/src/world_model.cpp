@@ -1,6 +1,6 @@
 // World model: M_G on OctoMap, the rolling local grid M_L, incremental
-// frontiers, gain and planner queries (issue "World model on OctoMap",
-// items 1-7; STAGE steps 1, 2, 4, 5, 7).
+// frontiers, gain and planner queries (docs/world_model.md; STAGE steps 1,
+// 2, 4, 5, 7).
 #include "stage/map/world_model.hpp"
 
 #include <algorithm>

@@ -1,4 +1,4 @@
-// Options of the world model (issue "World model on OctoMap", item 9): the
+// Options of the world model (docs/world_model.md, "Configuration"): the
 // global map M_G (OctoMap sensor model), the rolling local window M_L, the
 // frontier rule of STAGE step 1 (DetectFrontiers), the volumetric gain of
 // step 7 and the collision rule of step 5 (FormConnections).

@@ -1,8 +1,9 @@
-// The map's own scan input (issue "World model on OctoMap", item 1): a span of
-// sensor-frame points with a per-point time offset from the sweep start, and
-// the sweep's start/end times. Independent of the Velodyne driver's pooled
-// Scan struct: an adapter only has to expose its point array as
-// std::span<const PointXYZT> (or copy into one) and the two stamps.
+// The map's own scan input (docs/world_model.md, "Adapter from the Velodyne
+// driver"): a span of sensor-frame points with a per-point time offset from
+// the sweep start, and the sweep's start/end times. Independent of the
+// Velodyne driver's pooled Scan struct: an adapter only has to expose its
+// point array as std::span<const PointXYZT> (or copy into one) and the two
+// stamps.
 #pragma once
 
 #include <Eigen/Geometry>

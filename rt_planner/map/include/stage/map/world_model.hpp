@@ -1,4 +1,4 @@
-// The world model of STAGE (issue "World model on OctoMap"): the global map
+// The world model of STAGE (docs/world_model.md): the global map
 // M_G (an octomap::OcTree) and the local map M_L around the robot, a dense
 // rolling voxel grid that scans are ray-cast into (3D DDA identical to
 // OcTree::computeRayKeys) and that holds absolute clamped log-odds loaded from
