@@ -4,26 +4,94 @@
 # host's own packages. Why a sysroot: several -dev packages the project needs
 # (libyaml-cpp-dev, liboctomap-dev) are not Multi-Arch co-installable, so
 # `apt-get install libyaml-cpp-dev:arm64` would remove the host's amd64 copy.
-# Usage: make-arm64-sysroot.sh [DIR]   (default /opt/sysroot-arm64; needs root)
+#
+# What goes in: the `lib` (libraries the product links) and `target` (libc6-dev,
+# libstdc++-12-dev) packages of scripts/deps/packages.txt, the list
+# scripts/install-deps.sh installs on the host; a library added there reaches
+# the sysroot on the next run. It also installs the `cross` tools on the host
+# (debootstrap, g++-aarch64-linux-gnu, qemu-user).
+#
+# Re-runnable: the sysroot records what it was made from in .stage-sysroot;
+# when that matches, the script only checks the host tools and ends. When the
+# package list (or this script's layout) changed, it builds a new sysroot
+# beside the old one and swaps it in at the end, so a failed run leaves the
+# old one usable.
+#
+# Usage: make-arm64-sysroot.sh [DIR]   (default $STAGE_AARCH64_SYSROOT or
+# /opt/sysroot-arm64; needs root or sudo unless DIR is up to date)
 set -euo pipefail
-dir=${1:-/opt/sysroot-arm64}
+. "$(dirname "$0")/deps/deps.sh"
+dir=${1:-${STAGE_AARCH64_SYSROOT:-/opt/sysroot-arm64}}
+dir=$(realpath -m "$dir")
 mirror=${DEBIAN_MIRROR:-http://deb.debian.org/debian}
-pkgs=zlib1g-dev,libc6-dev,libstdc++-12-dev,libyaml-cpp-dev,libboost-dev,libpcap-dev,libsystemd-dev,liboctomap-dev,libeigen3-dev
+suite=bookworm
+layout=2   # bump when the way the sysroot is assembled changes: forces a rebuild
+stamp=$dir/.stage-sysroot
 
-export DEBIAN_FRONTEND=noninteractive
-for p in debootstrap g++-aarch64-linux-gnu; do
-  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || {
-    apt-get update -qq; apt-get install -y -qq --no-install-recommends "$p"; }
-done
+pkgs=$(deps_packages target lib)
+tools=$(deps_packages cross)
+want=$(printf 'layout %s\nsuite %s arm64\n' "$layout" "$suite"; sort <<<"$pkgs")
 
-mkdir -p "$dir"
+up_to_date() { [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; }
+
+mapfile -t tools <<<"$tools"
+missing_tools=$(deps_missing "${tools[@]}")
+if up_to_date && [ -z "$missing_tools" ]; then
+  echo "make-arm64-sysroot: $dir is up to date ($(grep -vc -e '^layout' -e '^suite' "$stamp") packages)"
+  exit 0
+fi
+
+if [ "$(id -u)" -ne 0 ]; then
+  command -v sudo >/dev/null || { echo "make-arm64-sysroot: need root or sudo" >&2; exit 1; }
+  exec sudo DEBIAN_MIRROR="$mirror" STAGE_DEPS_FILE="$deps_list_file" "$0" "$dir"
+fi
+
+if [ -n "$missing_tools" ]; then
+  mapfile -t missing_tools <<<"$missing_tools"
+  deps_apt_install make-arm64-sysroot "${missing_tools[@]}"
+fi
+
+# One run at a time per sysroot (CI and a developer may share /opt/sysroot-arm64).
+mkdir -p "$(dirname "$dir")"
+exec 9>"$dir.lock"
+flock 9
+if up_to_date; then
+  echo "make-arm64-sysroot: $dir is up to date"
+  exit 0
+fi
+# Replace only what this script made (or an empty folder), never another tree.
+if [ -e "$dir" ] && [ -n "$(ls -A "$dir")" ] && [ ! -f "$stamp" ] && [ ! -d "$dir/debootstrap" ]; then
+  echo "make-arm64-sysroot: $dir exists and was not made by this script; remove it or pick another DIR" >&2
+  exit 1
+fi
+if [ -f "$stamp" ]; then
+  echo "make-arm64-sysroot: package list changed, rebuilding $dir:"
+  diff "$stamp" <(echo "$want") | sed -n 's/^< /  was: /p; s/^> /  now: /p' || true
+fi
+
+new=$dir.new
+rm -rf "$new"
+mkdir -p "$new"
+echo "make-arm64-sysroot: debootstrap $suite arm64 from $mirror into $new"
 # First stage only: download and unpack, no arm64 code is run (no qemu needed).
-debootstrap --arch=arm64 --foreign --variant=minbase --include="$pkgs" bookworm "$dir" "$mirror"
-# The first stage leaves the --include packages in the cache: unpack them all.
-for deb in "$dir"/var/cache/apt/archives/*.deb; do dpkg-deb -x "$deb" "$dir"; done
+# --include resolves the packages' dependencies (Depends, not Recommends).
+debootstrap --arch=arm64 --foreign --variant=minbase --include="$(paste -sd, <<<"$pkgs")" \
+  "$suite" "$new" "$mirror"
+# The first stage unpacks only the base system and leaves the rest, the
+# --include packages among them, downloaded: unpack every package it fetched
+# (debootstrap/debpaths: NAME PATH-IN-TARGET).
+while read -r _ deb; do dpkg-deb -x "$new$deb" "$new"; done <"$new/debootstrap/debpaths"
 # Absolute symlinks (libm.so -> /lib/...) would point into the host: make them relative.
-find "$dir" -type l -lname '/*' | while read -r link; do
+find "$new" -type l -lname '/*' | while read -r link; do
   target=$(readlink "$link")
-  ln -sfn "$(realpath -m --relative-to="$(dirname "$link")" "$dir$target")" "$link"
+  ln -sfn "$(realpath -m --relative-to="$(dirname "$link")" "$new$target")" "$link"
 done
-echo "arm64 sysroot ready in $dir"
+# The downloaded .debs are not needed any more (about a third of the size).
+rm -f "$new"/var/cache/apt/archives/*.deb
+echo "$want" >"$new/.stage-sysroot"
+
+rm -rf "$dir.old"
+[ ! -e "$dir" ] || mv "$dir" "$dir.old"
+mv "$new" "$dir"
+rm -rf "$dir.old"
+echo "make-arm64-sysroot: arm64 sysroot ready in $dir ($(du -sh "$dir" | cut -f1), $(wc -l <<<"$pkgs") packages from scripts/deps/packages.txt)"
