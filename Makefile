@@ -9,12 +9,13 @@ CTEST_ARGS ?=
 # CI (CI=true in the environment) builds with warnings as errors.
 CMAKE_ARGS ?= $(if $(filter true 1,$(CI)),-DSTAGE_WERROR=ON)
 
-.PHONY: all deps configure build test demo bench fuzz clean help
+.PHONY: all deps configure build test demo bench fuzz cross-arm64 clean help
 
 all: build
 
 help:
 	@echo "make demo | make test | make build | make bench | make fuzz   [PRESET=release|debug|ci]"
+	@echo "make cross-arm64   arm64 sysroot + aarch64 cross build of the product (docs/cross_compiling.md)"
 
 deps:
 	@./scripts/install-deps.sh
@@ -40,6 +41,11 @@ fuzz: deps
 	@[ -f build/fuzz/CMakeCache.txt ] || cmake --preset fuzz
 	cmake --build --preset fuzz
 	./scripts/run-fuzz.sh build/fuzz $(FUZZ_SECONDS)
+
+# The aarch64 cross build as CI runs it: sysroot (/opt/sysroot-arm64 unless
+# STAGE_AARCH64_SYSROOT), preset aarch64 in build/aarch64, qemu smoke check.
+cross-arm64: deps
+	./scripts/ci-cross-arm64.sh $(CMAKE_ARGS)
 
 clean:
 	rm -rf build
