@@ -43,7 +43,7 @@ fi
 
 if [ "$(id -u)" -ne 0 ]; then
   command -v sudo >/dev/null || { echo "make-arm64-sysroot: need root or sudo" >&2; exit 1; }
-  exec sudo DEBIAN_MIRROR="$mirror" STAGE_DEPS_FILE="$deps_list_file" "$0" "$dir"
+  exec sudo env DEBIAN_MIRROR="$mirror" STAGE_DEPS_FILE="$deps_list_file" "$0" "$dir"
 fi
 
 if [ -n "$missing_tools" ]; then
