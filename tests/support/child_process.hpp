@@ -9,7 +9,11 @@
 #include <poll.h>
 #include <signal.h>
 #include <spawn.h>
+// glibc 2.36 (Debian 12) declares pidfd_open without extern "C" (its
+// <sys/pidfd.h> lacks __BEGIN_DECLS; fixed in 2.37): give it C linkage here.
+extern "C" {
 #include <sys/pidfd.h>
+}
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
