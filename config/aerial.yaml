@@ -24,12 +24,12 @@ threads:
     stack_size_kib: 512
     period_ms: 50
     liveness_deadline_ms: 250
-  - name: controller      # faster loop than the legged base: 100 Hz
+  - name: controller      # NMPC at 50 Hz (control.rate_hz), safety supervision
     policy: fifo
     priority: 90
     cpu_affinity: [2]
     stack_size_kib: 512
-    period_ms: 10
+    period_ms: 20
     liveness_deadline_ms: 50
   - name: depth
     policy: fifo

@@ -3,14 +3,31 @@
 
 #include <arpa/inet.h>
 
+#include <string>
+#include <string_view>
+
 namespace stage::fw {
 namespace {
+
+using core::config::ms_text;
 
 void check_ipv4(core::config::Node& node, std::string_view key, const std::string& host) {
   in_addr addr{};
   if (inet_pton(AF_INET, host.c_str(), &addr) != 1) {
     node.error(key, "'" + host + "' is not an IPv4 address (dotted quad)");
   }
+}
+
+// A frame the base times out on must be sent at least twice per timeout, so
+// that one lost (or rejected) frame is not a stop.
+void check_send_period(core::config::Node& node, std::string_view key, core::Duration period,
+                       core::Duration base_timeout, std::string_view what) {
+  if (2 * period <= base_timeout) return;
+  node.error(key, "value " + ms_text(period) + " is too long: the base " + std::string(what) +
+                      " after " + ms_text(base_timeout) +
+                      " ms without this frame (docs/firmware_protocol.md section 2), so it must be "
+                      "sent at least twice in that time: at most " +
+                      ms_text(base_timeout / 2));
 }
 
 }  // namespace
@@ -40,6 +57,9 @@ void read_config(core::config::Node& node, FirmwareConfig& out) {
   node.get_ms("planner_heartbeat_period_ms", out.planner_heartbeat_period, {10.0, 1000.0});
   node.get("rx_batch_frames", out.rx_batch_frames, {1, 256});
 
+  check_send_period(node, "command_period_ms", out.command_period, kBaseCommandTimeout, "stops");
+  check_send_period(node, "planner_heartbeat_period_ms", out.planner_heartbeat_period,
+                    kBasePlannerHeartbeatTimeout, "makes a controlled stop");
   if (out.state_assembly_window >= out.state_timeout) {
     node.error("state_assembly_window_ms", "must be shorter than state_timeout_ms");
   }

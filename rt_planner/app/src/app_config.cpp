@@ -30,11 +30,7 @@ bool is_known_thread(std::string_view name) {
   return std::find(kKnownThreads.begin(), kKnownThreads.end(), name) != kKnownThreads.end();
 }
 
-std::string ms_text(core::Duration d) {
-  std::ostringstream os;
-  os << core::to_ms(d);
-  return os.str();
-}
+using core::config::ms_text;
 
 // Reads the fields of one row except `name` (already chosen by the caller).
 void read_thread_fields(Node& node, ThreadConfig& out) {
@@ -89,6 +85,95 @@ void read_thread_fields(Node& node, ThreadConfig& out) {
                "value " + ms_text(spec.liveness_deadline) + " is too short for period_ms " +
                    ms_text(out.period) +
                    ": must be at least twice the period, so that one late cycle is not a stall");
+  }
+}
+
+// Where a thread's row field comes from, for messages: "threads[2].period_ms"
+// when the file has a row for the thread, else "the default controller row's
+// period_ms".
+std::string row_key(const std::vector<std::string>& row_of_thread, std::string_view thread,
+                    std::string_view field) {
+  const auto slot = static_cast<std::size_t>(
+      std::find(kKnownThreads.begin(), kKnownThreads.end(), thread) - kKnownThreads.begin());
+  if (slot < row_of_thread.size() && !row_of_thread[slot].empty()) {
+    return row_of_thread[slot] + "." + std::string(field);
+  }
+  return "the default " + std::string(thread) + " row's " + std::string(field);
+}
+
+// The rate checks of docs/configuration.md, "Rates and deadlines". A thread
+// reports alive once per pass of its loop, so the key that sets the pass
+// period must leave the thread's liveness deadline at least two periods: one
+// late pass is then jitter, not a stall (the same margin as the row check of
+// read_thread_fields). Each message names the key it is reported at and the
+// key it does not fit.
+class RateChecks {
+ public:
+  RateChecks(Node& root, const AppConfig& config, const std::vector<std::string>& row_of_thread)
+      : root_(root), config_(config), row_of_thread_(row_of_thread) {}
+
+  // `key` = `value` makes `thread` pass its loop every `period`.
+  void fits_deadline(const std::string& key, const std::string& value, core::Duration period,
+                     std::string_view thread) {
+    const ThreadConfig* row = config_.find_thread(thread);
+    if (row == nullptr || row->spec.liveness_deadline >= 2 * period) return;
+    root_.error(key, value + " (" + std::string(thread) + " passes its loop every " +
+                         ms_text(period) + " ms) does not fit " +
+                         row_key(row_of_thread_, thread, "liveness_deadline_ms") + " = " +
+                         ms_text(row->spec.liveness_deadline) +
+                         " ms: the deadline must be at least two periods (" + ms_text(2 * period) +
+                         " ms) or the thread is reported stalled; raise the deadline or shorten "
+                         "the period");
+  }
+
+  // `key` = `value` makes a loop pass every `period`, and that loop does
+  // something at most once per pass that `other_key` asks for every `every`.
+  void not_slower_than(const std::string& key, const std::string& value, core::Duration period,
+                       const std::string& other_key, core::Duration every, std::string_view what) {
+    if (period <= every) return;
+    root_.error(key, value + " (period " + ms_text(period) + " ms) is longer than " + other_key +
+                         " = " + ms_text(every) + " ms: " + std::string(what) +
+                         " at most once per period, so every " + ms_text(period) +
+                         " ms instead; shorten the period or lengthen " + other_key);
+  }
+
+ private:
+  Node& root_;
+  const AppConfig& config_;
+  const std::vector<std::string>& row_of_thread_;
+};
+
+void check_rates(Node& root, const AppConfig& c, const std::vector<std::string>& row_of_thread) {
+  RateChecks check(root, c, row_of_thread);
+  if (c.control) {
+    const core::Duration tick = c.control->period();
+    std::ostringstream value;
+    value << c.control->rate_hz << " Hz";
+    check.fits_deadline("control.rate_hz", value.str(), tick, "controller");
+    if (c.firmware) {
+      // PlannerTx::tick runs once per controller tick (docs/firmware_protocol.md section 2).
+      check.not_slower_than("control.rate_hz", value.str(), tick, "firmware.command_period_ms",
+                            c.firmware->command_period, "the controller thread sends the velocity command");
+      check.not_slower_than("control.rate_hz", value.str(), tick,
+                            "firmware.planner_heartbeat_period_ms",
+                            c.firmware->planner_heartbeat_period,
+                            "the controller thread sends the planner heartbeat");
+    }
+  }
+  if (c.lidar) {
+    const core::Duration poll = core::from_ms(c.lidar->network.poll_timeout_ms);
+    check.fits_deadline("lidar.network.poll_timeout_ms", ms_text(poll), poll, "lidar_rx");
+  }
+  if (c.map && c.lidar) {  // the planner thread runs, with the default planner: options if absent
+    const core::Duration poll = c.planner ? c.planner->scan_poll : PlannerOptions{}.scan_poll;
+    check.fits_deadline("planner.scan_poll_ms", ms_text(poll), poll, "planner");
+    if (c.planner && c.planner->mission) {
+      // The mission update runs once per planner pass (PlannerComponent::run).
+      check.not_slower_than("planner.scan_poll_ms", ms_text(poll), poll,
+                            "planner.mission.restamp_period_ms",
+                            c.planner->mission->options.restamp_period,
+                            "the planner thread re-stamps the mission's segment");
+    }
   }
 }
 
@@ -245,6 +330,8 @@ void read_config(Node& node, AppConfig& out) {
       }
     }
   }
+
+  check_rates(node, out, row_of_thread);
 
   for (const auto& t : out.threads) {
     if (out.process.supervisor_period > t.spec.liveness_deadline) {

@@ -399,4 +399,10 @@ void load_file(const std::string& path, const std::function<void(Node&)>& reader
   load_string(text, path, reader);
 }
 
+std::string ms_text(Duration d) {
+  std::ostringstream os;
+  os << to_ms(d);
+  return os.str();
+}
+
 }  // namespace stage::core::config

@@ -158,6 +158,19 @@ TEST(StagePlannerProcess, CheckExitsTwoAndNamesAnOutOfRangeKeyAndEveryProblem) {
   EXPECT_THAT(child.err(), HasSubstr("2 problem(s)"));
 }
 
+TEST(StagePlannerProcess, CheckExitsTwoWhenTheControllerRateDoesNotFitItsDeadline) {
+  // Every key is within its range, but a 200 ms tick cannot report alive
+  // inside a 100 ms deadline (docs/configuration.md, "Rates and deadlines").
+  const auto path = write_temp("slow_controller.yaml",
+                               "threads:\n  - {name: controller, period_ms: 20, liveness_deadline_ms: 100}\n"
+                               "firmware: {transport: udp_tunnel}\n"
+                               "control: {rate_hz: 5, step_s: 0.2}\n");
+  ChildProcess child({kBinary, "--config", path, "--check"}, {});
+  EXPECT_EQ(child.wait(10000), std::optional<int>(2));
+  EXPECT_THAT(child.err(), HasSubstr(path + ": control.rate_hz: 5 Hz (controller passes its loop every "
+                                            "200 ms) does not fit threads[0].liveness_deadline_ms = 100 ms"));
+}
+
 TEST(StagePlannerProcess, RunWithInvalidConfigExitsTwoWithoutReady) {
   FakeNotifySocket sock(test_support::abstract_socket_name("proc_bad"));
   const auto path = write_temp("syntax.yaml", "robot:\n  name: [x\n");

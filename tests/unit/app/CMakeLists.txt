@@ -1,7 +1,8 @@
-# Unit tests of rt_planner/app: configuration (with --set overrides and the
-# mission section), command line, sd_notify, supervisor state machine,
+# Unit tests of rt_planner/app: configuration (with --set overrides, the
+# mission section and the rate checks), command line, sd_notify, supervisor state machine,
 # shipped configs, the systemd unit, the --stats-out JSON.
 stage_add_test(app_config_test SOURCES app_config_test.cpp LIBS stage::app LABELS unit)
+stage_add_test(rate_config_test SOURCES rate_config_test.cpp LIBS stage::app LABELS unit)
 stage_add_test(shipped_configs_test SOURCES shipped_configs_test.cpp LIBS stage::app LABELS unit)
 stage_add_test(command_line_test SOURCES command_line_test.cpp LIBS stage::app LABELS unit)
 stage_add_test(sd_notify_test SOURCES sd_notify_test.cpp LIBS stage::app LABELS unit)

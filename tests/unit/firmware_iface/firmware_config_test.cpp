@@ -1,5 +1,6 @@
 // FirmwareConfig loading (docs/firmware_protocol.md section 6): defaults,
-// every key, range and type errors, unknown keys.
+// every key, range and type errors, unknown keys, send periods against the
+// base's timeouts.
 #include <gtest/gtest.h>
 
 #include <string>
@@ -82,6 +83,20 @@ bogus_key: 1
   EXPECT_NE(e.find("can_interface"), std::string::npos) << e;
   EXPECT_NE(e.find("state_assembly_window_ms"), std::string::npos) << e;
   EXPECT_NE(e.find("bogus_key"), std::string::npos) << e;
+}
+
+TEST(FirmwareConfig, SendPeriodsLeaveTwoFramesPerBaseTimeout) {
+  // The base stops 200 ms after the last command and makes a controlled stop
+  // 300 ms after the last planner heartbeat (section 2).
+  EXPECT_EQ(error_of("command_period_ms: 100\nplanner_heartbeat_period_ms: 150\n"), "");
+  const std::string e = error_of("command_period_ms: 101\nplanner_heartbeat_period_ms: 151\n");
+  EXPECT_NE(e.find("test.yaml: command_period_ms: value 101 is too long: the base stops after 200 ms"),
+            std::string::npos) << e;
+  EXPECT_NE(e.find("at most 100"), std::string::npos) << e;
+  EXPECT_NE(e.find("test.yaml: planner_heartbeat_period_ms: value 151 is too long: the base makes a "
+                   "controlled stop after 300 ms"),
+            std::string::npos) << e;
+  EXPECT_NE(e.find("at most 150"), std::string::npos) << e;
 }
 
 }  // namespace

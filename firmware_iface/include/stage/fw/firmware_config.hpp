@@ -11,6 +11,13 @@
 
 namespace stage::fw {
 
+/// The base's own receive timeouts (docs/firmware_protocol.md section 2,
+/// "base:" column; requirements on the base firmware, not settings): it stops
+/// after this long without a valid PLANNER_VELOCITY_CMD...
+inline constexpr core::Duration kBaseCommandTimeout = core::from_ms(200);
+/// ...and makes a controlled stop after this long without a PLANNER_HEARTBEAT.
+inline constexpr core::Duration kBasePlannerHeartbeatTimeout = core::from_ms(300);
+
 enum class TransportKind : std::uint8_t {
   kSocketCan,  ///< Linux SocketCAN (can0, vcan0, ...)
   kUdpTunnel,  ///< CAN frames over UDP (simulator, hardware in the loop)
@@ -44,6 +51,9 @@ struct FirmwareConfig {
 /// bind_port, peer_host, peer_port}, heartbeat_timeout_ms, state_timeout_ms,
 /// estop_timeout_ms, state_assembly_window_ms, max_counter_jump,
 /// command_period_ms, planner_heartbeat_period_ms, rx_batch_frames.
+/// command_period_ms must be at most half of kBaseCommandTimeout and
+/// planner_heartbeat_period_ms at most half of kBasePlannerHeartbeatTimeout,
+/// so that one lost frame does not stop the base.
 void read_config(core::config::Node& node, FirmwareConfig& out);
 
 }  // namespace stage::fw

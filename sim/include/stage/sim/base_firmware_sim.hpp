@@ -39,6 +39,7 @@
 #include "stage/fw/can_frame.hpp"
 #include "stage/fw/can_transport.hpp"
 #include "stage/fw/command_encoder.hpp"
+#include "stage/fw/firmware_config.hpp"
 #include "stage/fw/messages.hpp"
 #include "stage/fw/udp_tunnel.hpp"
 #include "stage/sim/random.hpp"
@@ -106,9 +107,9 @@ struct BaseFirmwareSimOptions {
   core::Duration battery_period = core::from_ms(1000);   ///< BASE_BATTERY, 1 Hz
 
   /// No valid PLANNER_VELOCITY_CMD for this long: the base stops by itself.
-  core::Duration command_timeout = core::from_ms(200);
+  core::Duration command_timeout = fw::kBaseCommandTimeout;
   /// No valid PLANNER_HEARTBEAT for this long: controlled stop, fault reported.
-  core::Duration planner_heartbeat_timeout = core::from_ms(300);
+  core::Duration planner_heartbeat_timeout = fw::kBasePlannerHeartbeatTimeout;
   /// Legged stand-up, aerial take-off and landing take this long.
   core::Duration mode_transition = core::from_ms(1000);
   /// Largest accepted forward jump of a planner frame's rolling counter (1..7).

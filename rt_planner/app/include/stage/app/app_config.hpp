@@ -124,8 +124,15 @@ void read_config(core::config::Node& node, ThreadConfig& out);
 void read_config(core::config::Node& node, ProcessOptions& out);
 void read_config(core::config::Node& node, LoggingOptions& out);
 /// The whole file, with the cross-field checks (duplicate thread rows, a
-/// liveness deadline not longer than the thread's period, a supervisor period
-/// longer than a liveness deadline).
+/// liveness deadline shorter than two of the thread's periods, a supervisor
+/// period longer than a liveness deadline) and the rate checks of
+/// docs/configuration.md, "Rates and deadlines": every component key that
+/// sets how often a thread passes its loop (control.rate_hz,
+/// lidar.network.poll_timeout_ms, planner.scan_poll_ms) against that
+/// thread's liveness_deadline_ms, and the controller's tick against the
+/// frame periods it sends (firmware.command_period_ms,
+/// firmware.planner_heartbeat_period_ms) and the mission's restamp period
+/// against the planner's poll.
 void read_config(core::config::Node& node, AppConfig& out);
 
 /// One `--set key.path=value` of the command line: `value` replaces (or adds)

@@ -158,6 +158,9 @@ void load_file(const std::string& path, const std::function<void(Node&)>& reader
 void load_string(const std::string& text, const std::string& name,
                  const std::function<void(Node&)>& reader);
 
+/// A duration in milliseconds as cross-field messages show it ("20", "12.5").
+std::string ms_text(Duration d);
+
 /// Convenience: loads a struct with a free `read_config(Node&, T&)`.
 template <class T>
 T load_file_as(const std::string& path) {
