@@ -37,7 +37,8 @@ lidar:
   dropout_probability: 0.01
 
 # RealSense D455 simulator (docs/depth.md): frames over UDP to 127.0.0.1:9750
-# (stage_planner's depth thread arrives with the traversability issue).
+# (nothing reads them yet: stage_planner's depth thread is planned, with
+# traversability).
 depth:
   enabled: true
   mount: {x_m: 0.3, z_m: 0.45, pitch_deg: 20}
