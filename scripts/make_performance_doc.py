@@ -10,7 +10,7 @@ import sys
 from doc_paths import absolute_paths
 
 root = pathlib.Path(__file__).resolve().parent.parent
-parts = [("Velodyne VLP-16 driver", "velodyne.md"), ("World model", "map.md"),
+parts = [("Velodyne VLP-16 driver", "velodyne.md"), ("World model", "map.md"), ("Deskew", "deskew.md"),
          ("Controller (NMPC + supervisor)", "control.md"), ("Real-time core", "core.md")]
 out = [(root / "docs/perf/summary.md").read_text().rstrip() + "\n"]
 for title, name in parts:

@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "scan_points.hpp"
+
 namespace stage::map {
 
 Eigen::Isometry3d interpolate_pose(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b,
@@ -20,10 +22,8 @@ Eigen::Isometry3d interpolate_pose(const Eigen::Isometry3d& a, const Eigen::Isom
 ScanConversion scan_to_world(const ScanView& scan, const Eigen::Isometry3d& T_world_sensor_start,
                              const Eigen::Isometry3d& T_world_sensor_end, bool deskew,
                              double min_range_m, std::span<WorldRay> out) noexcept {
-  ScanConversion c;
   const double sweep_ns = static_cast<double>((scan.end - scan.start).count());
   const bool interpolate = deskew && sweep_ns > 0.0 && !T_world_sensor_start.isApprox(T_world_sensor_end, 0.0);
-  const double min_range_sq = min_range_m * min_range_m;
   // Rotations are precomputed once; slerp per point only when deskewing.
   const Eigen::Quaterniond q0(T_world_sensor_start.rotation());
   const Eigen::Quaterniond q1(T_world_sensor_end.rotation());
@@ -31,21 +31,7 @@ ScanConversion scan_to_world(const ScanView& scan, const Eigen::Isometry3d& T_wo
   const Eigen::Vector3d t1 = T_world_sensor_end.translation();
   const Eigen::Matrix3d r0 = T_world_sensor_start.rotation();
   const Eigen::Vector3f origin0 = t0.cast<float>();
-  for (const PointXYZT& p : scan.points) {
-    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) {
-      ++c.invalid;
-      continue;
-    }
-    const Eigen::Vector3d ps(static_cast<double>(p.x), static_cast<double>(p.y), static_cast<double>(p.z));
-    if (ps.squaredNorm() < min_range_sq) {
-      ++c.too_close;
-      continue;
-    }
-    if (c.rays >= out.size()) {
-      ++c.truncated;
-      continue;
-    }
-    WorldRay& r = out[c.rays++];
+  return detail::convert_points(scan, min_range_m, out, [&](const PointXYZT& p, const Eigen::Vector3d& ps, WorldRay& r) {
     if (interpolate) {
       const double f = std::clamp(static_cast<double>(p.offset_ns) / sweep_ns, 0.0, 1.0);
       const Eigen::Quaterniond q = q0.slerp(f, q1);
@@ -56,8 +42,7 @@ ScanConversion scan_to_world(const ScanView& scan, const Eigen::Isometry3d& T_wo
       r.origin = origin0;
       r.end = (r0 * ps + t0).cast<float>();
     }
-  }
-  return c;
+  });
 }
 
 }  // namespace stage::map

@@ -390,13 +390,41 @@ IntegrateStatus WorldModel::integrate(const ScanView& scan, const Eigen::Isometr
   return st;
 }
 
+IntegrateStatus WorldModel::integrate(const ScanView& scan, const PoseHistory& history,
+                                      const Eigen::Isometry3d& T_base_sensor) noexcept {
+  IntegrateStatus st;
+  if (!config_.deskew) {
+    const PoseLookup l = history.lookup(scan.start);
+    if (l.ok()) return integrate(scan, l.pose() * T_base_sensor);
+    st.pose_lookup = l;
+  } else {
+    const DeskewResult d = deskewer_.convert(scan, history, T_base_sensor, config_.min_range_m, rays_);
+    if (d.ok) {
+      st = insert_converted(d.conversion);
+      if (st.ok) update_frontiers(st);
+      return st;
+    }
+    st.pose_lookup = d.failed;
+  }
+  st.ok = false;
+  st.no_pose = true;
+  st.dropped_points = scan.points.size();
+  stats_.dropped_points += scan.points.size();
+  return st;
+}
+
 IntegrateStatus WorldModel::insert_scan(const ScanView& scan, const Eigen::Isometry3d& T_world_sensor_start,
                                         const Eigen::Isometry3d& T_world_sensor_end) noexcept {
   const ScanConversion c = scan_to_world(scan, T_world_sensor_start, T_world_sensor_end, config_.deskew,
                                          config_.min_range_m, rays_);
+  return insert_converted(c);
+}
+
+IntegrateStatus WorldModel::insert_converted(const ScanConversion& c) noexcept {
   IntegrateStatus st = insert_rays(std::span<const WorldRay>(rays_.data(), c.rays));
-  st.dropped_points += c.invalid + c.too_close + c.truncated;
-  stats_.dropped_points += c.invalid + c.too_close + c.truncated;
+  const std::size_t dropped = c.invalid + c.too_close + c.truncated;
+  st.dropped_points += dropped;
+  stats_.dropped_points += dropped;
   return st;
 }
 

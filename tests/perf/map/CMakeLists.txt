@@ -8,3 +8,9 @@ stage_add_benchmark(map_bench
   LIBS stage::map
   ARGS "--benchmark_filter=BM_(Integrate|Gain|SegmentFree).*/0.2/tunnel")
 target_include_directories(map_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# Per-point deskew of a 30k-point sweep with the pose history, next to the
+# per-point-lookup baseline (docs/perf/deskew.md).
+stage_add_benchmark(deskew_bench
+  SOURCES deskew_bench.cpp
+  LIBS stage::map)
+target_include_directories(deskew_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -115,4 +115,11 @@ inline Eigen::Isometry3d pose_at(double x, double y, double z, double yaw_rad = 
   return T;
 }
 
+/// A base driving an arc from the origin: `speed` [m/s] forward, turning at
+/// `turn_rate` [rad/s] (non-zero), `t_s` [s] after the start.
+inline Eigen::Isometry3d arc_pose(double t_s, double speed, double turn_rate) {
+  const double yaw = turn_rate * t_s;
+  return pose_at(speed / turn_rate * std::sin(yaw), speed / turn_rate * (1.0 - std::cos(yaw)), 0.0, yaw);
+}
+
 }  // namespace stage::map::testing

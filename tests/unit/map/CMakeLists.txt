@@ -18,3 +18,9 @@ if(TARGET stage::alloc_guard)
     LABELS unit)
   target_include_directories(map_no_alloc_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../../perf/map)
 endif()
+# Pose history ring and per-point deskew (docs/world_model.md, "Pose history and deskew").
+stage_add_test(map_pose_history_test
+  SOURCES pose_history_test.cpp
+  LIBS stage::map
+  LABELS unit)
+target_include_directories(map_pose_history_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../../perf/map)

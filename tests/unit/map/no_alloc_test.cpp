@@ -39,8 +39,13 @@ TEST(WorldModelAllocation, ScanIntegrationAndQueriesAllocateNothingAfterWarmUp) 
   const ScanView s1{p1, stage::core::time_from_ns(0), stage::core::time_from_ns(100'000'000)};
   ASSERT_TRUE(map.integrate(s0, T0).ok);  // warm-up: places the window, first touches
   std::vector<FrontierCluster> clusters(32);
+  PoseHistory history{PoseHistoryConfig{512, stage::core::from_ms(200)}};  // T0 before the sweep, T1 after
+  ASSERT_EQ(history.push(stage::core::time_from_ns(-10'000'000), T0), PosePushResult::kOk);
 
   stage::core::AllocationGuard guard;
+  // fw_rx's side (PoseFeed pushes) and the planner's per-point deskew.
+  EXPECT_EQ(history.push(stage::core::time_from_ns(110'000'000), T1), PosePushResult::kOk);
+  EXPECT_TRUE(map.integrate(s1, history, Eigen::Isometry3d::Identity()).ok);
   IntegrateStatus st = map.integrate(s1, T0, T1);  // deskewed, new voxels, frontier changes
   EXPECT_TRUE(st.ok);
   EXPECT_GT(st.updated_voxels, 0u);

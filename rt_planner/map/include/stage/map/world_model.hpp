@@ -39,8 +39,10 @@
 #include <string>
 #include <vector>
 
+#include "stage/map/deskew.hpp"
 #include "stage/map/key_set.hpp"
 #include "stage/map/map_config.hpp"
+#include "stage/map/pose_history.hpp"
 #include "stage/map/scan_view.hpp"
 
 namespace stage::map {
@@ -61,6 +63,8 @@ struct IntegrateStatus {
   std::size_t frontiers_removed = 0;
   bool scrolled = false;                ///< the window moved (dirty voxels written back)
   bool flushed = false;                 ///< dirty voxels were written back to M_G
+  bool no_pose = false;                 ///< refused: the pose history did not cover the sweep
+  PoseLookup pose_lookup{};             ///< no_pose: the lookup that failed
 };
 
 /// Long-lived counters and flags, for telemetry.
@@ -122,6 +126,13 @@ class WorldModel {
   /// sweep's start and end poses (when config.deskew).
   IntegrateStatus integrate(const ScanView& scan, const Eigen::Isometry3d& T_world_sensor_start,
                             const Eigen::Isometry3d& T_world_sensor_end) noexcept;
+  /// Same, every point placed with the sensor pose at its own time from the
+  /// pose history, history(t) * T_base_sensor (SweepDeskewer; with
+  /// config.deskew false, every point with the pose at the sweep's start).
+  /// Refused (ok false, no_pose true) unless the history covers the sweep
+  /// (docs/world_model.md, "Pose history and deskew").
+  IntegrateStatus integrate(const ScanView& scan, const PoseHistory& history,
+                            const Eigen::Isometry3d& T_base_sensor) noexcept;
 
   /// The two halves of integrate(), for timing: insert_scan updates M_L/M_G
   /// and records changed voxels; update_frontiers rechecks only those
@@ -190,6 +201,9 @@ class WorldModel {
   std::optional<std::pair<Eigen::Vector3d, Eigen::Vector3d>> window_bounds() const noexcept;
 
  private:
+  /// insert_rays of rays_[0, c.rays) plus the conversion's dropped points.
+  IntegrateStatus insert_converted(const ScanConversion& c) noexcept;
+
   // Grid cell flags.
   static constexpr std::uint8_t kLoaded = 1;    // state copied from M_G
   static constexpr std::uint8_t kKnown = 2;     // observed (value valid)
@@ -258,6 +272,7 @@ class WorldModel {
   std::vector<std::uint32_t> checked_;   // cells rechecked this scan (kChecked to clear)
   std::vector<std::uint64_t> outside_free_, outside_hit_;  // packed keys outside M_L
   std::vector<WorldRay> rays_;
+  SweepDeskewer deskewer_;
 
   FlatKeySet frontiers_;
   mutable FlatKeySet cluster_visited_;
