@@ -22,6 +22,7 @@ FwRx::RunResult FwRx::run_once(core::Duration timeout) noexcept {
     if (link_.on_frame(buffer_[i]) == FrameVerdict::kAccepted) {
       ++r.accepted;
       frame_age_.record(now - buffer_[i].timestamp);
+      if (hook_ != nullptr) hook_(hook_context_, link_);
     }
   }
   link_.on_bus_state(transport_.bus_state());

@@ -14,6 +14,7 @@
 #include "stage/fw/base_link.hpp"
 #include "stage/fw/in_process_bus.hpp"
 #include "stage/fw/planner_tx.hpp"
+#include "stage/map/pose_history.hpp"
 #include "stage/map/world_model.hpp"
 #include "stage/velodyne/decoder.hpp"
 #include "stage/velodyne/scan_assembler.hpp"
@@ -78,10 +79,13 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
   control::PathSegment segment{};
   bool have_segment = false;
   const Eigen::Isometry3d mount = cfg.planner->sensor_mount.to_isometry();
+  // fw_rx's pose history, fed after every accepted frame as in stage_planner.
+  map::PoseHistory history(cfg.planner->pose_history);
+  app::PoseFeed feed(history);
 
   core::LatencyHistogram planner_latency;
   double planner_cpu_s = 0.0;
-  std::uint64_t scans_integrated = 0, scans_no_pose = 0, packets = 0, decode_errors = 0;
+  std::uint64_t scans_integrated = 0, scans_no_pose = 0, scans_held = 0, packets = 0, decode_errors = 0;
 
   std::vector<sim::SimPacket> sim_packets(64);
   std::array<fw::CanFrame, 32> frames{};
@@ -98,18 +102,27 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
   control::SupervisorMode last_mode = control::SupervisorMode::kIdle;
   control::TransitionReason last_reason = control::TransitionReason::kNone;
 
-  auto planner_iteration = [&](core::Time at, const velodyne::Scan* scan) {
+  // False: the sweep is held until the pose history covers it (as
+  // PlannerComponent holds it); the mission update runs anyway.
+  bool waiting = false;
+  auto planner_iteration = [&](core::Time at, const velodyne::Scan* scan, bool may_wait) {
     const auto w0 = std::chrono::steady_clock::now();
     const double c0 = thread_cpu_s();
+    bool done = true;
     if (scan != nullptr) {
       const std::size_t n = app::to_map_points(*scan, points);
       const map::ScanView view{std::span<const map::PointXYZT>(points.data(), n),
                                scan->stamp_start, scan->stamp_end};
-      const fw::RobotState& s = link.latest_state();
-      if (s.valid && s.pose_valid && scan->stamp_end - s.stamp <= cfg.planner->max_state_age) {
-        if (world.integrate(view, app::base_pose(s) * mount).ok) ++scans_integrated;
+      const app::SweepOutcome o =
+          app::integrate_sweep(world, view, history, mount, at, cfg.planner->max_state_age, may_wait);
+      if (o == app::SweepOutcome::kWait) {
+        if (!waiting) ++scans_held;
+        waiting = true;
+        done = false;
       } else {
-        ++scans_no_pose;
+        waiting = false;
+        if (o == app::SweepOutcome::kIntegrated) ++scans_integrated;
+        if (o == app::SweepOutcome::kNoPose) ++scans_no_pose;
       }
     }
     const fw::RobotState& s = link.latest_state();
@@ -119,9 +132,23 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
     planner_cpu_s += thread_cpu_s() - c0;
     // As stage_planner counts it: the iterations that took a scan (map
     // update + mission); the mission-only passes between scans cost microseconds.
-    if (scan != nullptr) {
+    if (scan != nullptr && done) {
       planner_latency.record(std::chrono::duration_cast<core::Duration>(
           std::chrono::steady_clock::now() - w0));
+    }
+    return done;
+  };
+  // The scan queue's consumer: the held sweep first, then the queue.
+  core::PoolHandle<velodyne::Scan> held{};
+  bool holding = false;
+  auto take_scans = [&](core::Time at, bool may_wait) {
+    for (;;) {
+      if (!holding && !scans.pop(held)) return;
+      holding = true;
+      if (!planner_iteration(at, &pool.get(held), may_wait)) return;
+      (void)pool.release(held);
+      holding = false;
+      if (may_wait) rec.observe_map(at, [&](const Eigen::Vector3d& q) { return world.occupancy(q); });
     }
   };
 
@@ -137,7 +164,7 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
       for (std::size_t i = 0; i < r.count; ++i) {
         fw::CanFrame f = frames[i];
         f.timestamp = now;
-        (void)link.on_frame(f);
+        if (link.on_frame(f) == fw::FrameVerdict::kAccepted) feed.observe(link);
       }
       if (r.count < frames.size()) break;
     }
@@ -160,18 +187,14 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
         }
         ++packets;
         assembler.add_packet(packet, time_map.update(packet.device_time_us, p.send_time));
-        core::PoolHandle<velodyne::Scan> h{};
-        while (scans.pop(h)) {
-          planner_iteration(now, &pool.get(h));
-          (void)pool.release(h);
-          rec.observe_map(now, [&](const Eigen::Vector3d& q) { return world.occupancy(q); });
-        }
+        take_scans(now, true);
       }
       if (n < sim_packets.size()) break;
     }
+    take_scans(now, true);  // a held sweep, once fw_rx recorded newer poses
     // Planner iterations without a scan still run the mission.
     if (now >= next_mission) {
-      planner_iteration(now, nullptr);
+      (void)planner_iteration(now, nullptr, true);
       next_mission += mission_period;
     }
     // Controller at its rate.
@@ -209,13 +232,7 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
     }
   }
   assembler.flush();
-  {
-    core::PoolHandle<velodyne::Scan> h{};
-    while (scans.pop(h)) {
-      planner_iteration(now, &pool.get(h));
-      (void)pool.release(h);
-    }
-  }
+  take_scans(now, false);  // as stage_planner at stop: no waiting
   rec.add_sample(now, rec.coverage().measure(world));
   rec.observe_map(now, [&](const Eigen::Vector3d& q) { return world.occupancy(q); });
   rec.progress(now, explore::to_string(mission.state()), mission.waypoints_reached(),
@@ -236,6 +253,7 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
                         {"route_length_m", plant.route().length_m()},
                         {"scans_integrated", scans_integrated},
                         {"scans_no_pose", scans_no_pose},
+                        {"scans_held", scans_held},
                         {"map_nodes", world.tree().size()},
                         {"frontiers", world.frontier_count()},
                         {"iterations", planner_latency.count()}};

@@ -10,7 +10,8 @@ Assembly add_components(App& app, const Logger& log, std::optional<explore::Rout
   const AppConfig& cfg = app.config();
   Assembly a;
   if (cfg.firmware) {
-    auto c = std::make_unique<FirmwareComponent>(*cfg.firmware, log);
+    auto c = std::make_unique<FirmwareComponent>(
+        *cfg.firmware, log, cfg.planner ? cfg.planner->pose_history : map::PoseHistoryConfig{});
     a.firmware = c.get();
     app.add_component(std::move(c));
   }

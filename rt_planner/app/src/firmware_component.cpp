@@ -9,8 +9,9 @@
 
 namespace stage::app {
 
-FirmwareComponent::FirmwareComponent(fw::FirmwareConfig config, const Logger& log)
-    : config_(std::move(config)), log_(log) {}
+FirmwareComponent::FirmwareComponent(fw::FirmwareConfig config, const Logger& log,
+                                     const map::PoseHistoryConfig& history)
+    : config_(std::move(config)), log_(log), history_(history), feed_(history_) {}
 
 FirmwareComponent::~FirmwareComponent() {
   request_stop();
@@ -21,6 +22,7 @@ void FirmwareComponent::start(ThreadLauncher& launcher) {
   transport_ = fw::make_transport(config_);
   link_ = std::make_unique<fw::BaseLink>(config_);
   rx_ = std::make_unique<fw::FwRx>(*transport_, *link_, config_.rx_batch_frames);
+  rx_->set_frame_hook(&PoseFeed::hook, &feed_);
   // Wake often enough to apply the link timeouts and to report alive well
   // inside the thread's liveness deadline.
   const core::Duration poll =
@@ -52,7 +54,11 @@ void FirmwareComponent::join() noexcept {
   fw::LinkCounters counters{};
   (void)link_->link_box().read(status);
   (void)link_->counters_box().read(counters);
-  log_.info("fw_rx stats: " + format_status(status, counters));
+  const map::PoseHistoryCounters h = history_.counters();
+  log_.info("fw_rx stats: " + format_status(status, counters) + " poses_recorded=" +
+            std::to_string(h.pushed) + " poses_not_finite=" + std::to_string(h.not_finite) +
+            " poses_not_newer=" + std::to_string(h.not_newer) +
+            " poses_invalid=" + std::to_string(feed_.pose_invalid()));
 }
 
 std::string FirmwareComponent::format_status(const fw::LinkStatus& s, const fw::LinkCounters& c) {

@@ -19,6 +19,30 @@ std::size_t to_map_points(const velodyne::Scan& scan, std::span<map::PointXYZT> 
   return n;
 }
 
+void PoseFeed::observe(const fw::BaseLink& link) noexcept {
+  const std::uint64_t published = link.counters().states_published;
+  if (published == seen_) return;
+  seen_ = published;
+  const fw::RobotState& s = link.latest_state();
+  if (!s.pose_valid) {
+    pose_invalid_.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
+  (void)history_.push(s.stamp, base_pose(s));
+}
+
+SweepOutcome integrate_sweep(map::WorldModel& world, const map::ScanView& scan,
+                             const map::PoseHistory& history, const Eigen::Isometry3d& T_base_sensor,
+                             core::Time now, core::Duration max_wait, bool may_wait) noexcept {
+  const map::PoseLookupStatus end = history.lookup(scan.end).status;
+  if (end == map::PoseLookupStatus::kAfterNewest || end == map::PoseLookupStatus::kEmpty) {
+    return may_wait && now - scan.end <= max_wait ? SweepOutcome::kWait : SweepOutcome::kNoPose;
+  }
+  const map::IntegrateStatus st = world.integrate(scan, history, T_base_sensor);
+  if (st.ok) return SweepOutcome::kIntegrated;
+  return st.no_pose ? SweepOutcome::kNoPose : SweepOutcome::kRefused;
+}
+
 control::LoopInputs LinkInputs::read(bool state_new, const fw::RobotState& s,
                                      const fw::LinkStatus& status,
                                      const control::PathSegment* segment,

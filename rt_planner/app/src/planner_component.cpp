@@ -48,12 +48,18 @@ void read_config(core::config::Node& node, PoseOptions& out) {
   node.get("yaw_deg", out.yaw_deg, {-360.0, 360.0});
 }
 
+void read_config(core::config::Node& node, map::PoseHistoryConfig& out) {
+  node.get("capacity", out.capacity, {std::size_t{2}, std::size_t{65536}});
+  node.get_ms("max_gap_ms", out.max_gap, {1.0, 5000.0});
+}
+
 void read_config(core::config::Node& node, PlannerOptions& out) {
   node.get_enum("pose_source", out.pose_source,
                 {{"firmware", PoseSource::kFirmware}, {"fixed", PoseSource::kFixed}});
   read_config(node.child("fixed_pose"), out.fixed_pose);
   read_config(node.child("sensor_mount"), out.sensor_mount);
   node.get_ms("max_state_age_ms", out.max_state_age, {1.0, 5000.0});
+  if (node.has("pose_history")) read_config(node.child("pose_history"), out.pose_history);
   node.get("checkpoint_path", out.checkpoint_path);
   node.get_s("checkpoint_period_s", out.checkpoint_period, {1.0, 86400.0});
   node.get("resume_from_checkpoint", out.resume_from_checkpoint);
@@ -99,6 +105,7 @@ void PlannerComponent::set_mission(explore::Route route, ControllerComponent* co
 void PlannerComponent::start(ThreadLauncher& launcher) {
   rx_ = lidar_ != nullptr ? lidar_->receiver() : nullptr;
   link_ = firmware_ != nullptr ? firmware_->link() : nullptr;
+  history_ = firmware_ != nullptr ? firmware_->pose_history() : nullptr;
   if (rx_ == nullptr) throw std::runtime_error("planner: no lidar to take scans from");
   if (options_.pose_source == PoseSource::kFirmware && link_ == nullptr) {
     throw std::runtime_error(
@@ -137,13 +144,17 @@ void PlannerComponent::start(ThreadLauncher& launcher) {
             (options_.pose_source == PoseSource::kFixed ? "a fixed sensor pose" : "the base firmware"));
 }
 
-bool PlannerComponent::take_scans(const Heartbeat* alive) noexcept {
-  velodyne::LidarRx::ScanHandle handle{};
+bool PlannerComponent::take_scans(const Heartbeat* alive, bool may_wait) noexcept {
   bool any = false;
-  while (rx_->pop_scan(handle)) {
+  for (;;) {
+    if (!held_ && !rx_->pop_scan(held_handle_)) break;
+    held_ = true;
+    if (const velodyne::Scan* scan = rx_->scan(held_handle_)) {
+      if (!integrate(*scan, may_wait)) break;  // held until the pose history covers it
+    }
+    (void)rx_->release_scan(held_handle_);
+    held_ = false;
     any = true;
-    if (const velodyne::Scan* scan = rx_->scan(handle)) integrate(*scan);
-    (void)rx_->release_scan(handle);
     if (alive != nullptr) (*alive)(core::MonotonicClock::now());
   }
   return any;
@@ -223,7 +234,7 @@ void PlannerComponent::run(std::stop_token stop, Heartbeat alive) {
   const timespec poll = core::to_timespec(core::Time{options_.scan_poll});
   while (!stop.stop_requested()) {
     const core::Time started = core::MonotonicClock::now();
-    const bool any = take_scans(&alive);
+    const bool any = take_scans(&alive, true);
     // The mission runs every iteration: it never waits for a scan.
     run_mission(core::MonotonicClock::now());
     const core::Time now = core::MonotonicClock::now();
@@ -264,26 +275,34 @@ PlannerComponent::RunStats PlannerComponent::run_stats() const {
   return r;
 }
 
-void PlannerComponent::integrate(const velodyne::Scan& scan) noexcept {
+bool PlannerComponent::integrate(const velodyne::Scan& scan, bool may_wait) noexcept {
   const std::size_t n = to_map_points(scan, points_);
-  counters_.points_dropped += scan.points().size() - n;
   const map::ScanView view{std::span<const map::PointXYZT>(points_.data(), n), scan.stamp_start,
                            scan.stamp_end};
-  Eigen::Isometry3d pose = fixed_pose_;
-  if (options_.pose_source == PoseSource::kFirmware) {
-    fw::RobotState state{};
-    if (!link_->state_box().read(state) || !state.valid || !state.pose_valid ||
-        scan.stamp_end - state.stamp > options_.max_state_age) {
-      ++counters_.scans_no_pose;
-      return;
-    }
-    pose = base_pose(state) * mount_;
+  if (options_.pose_source == PoseSource::kFixed) {
+    counters_.points_dropped += scan.points().size() - n;
+    count(world_->integrate(view, fixed_pose_).ok ? SweepOutcome::kIntegrated : SweepOutcome::kRefused);
+    return true;
   }
-  const map::IntegrateStatus status = world_->integrate(view, pose);
-  if (status.ok) {
-    ++counters_.scans_integrated;
-  } else {
-    ++counters_.scans_refused;
+  const SweepOutcome o = integrate_sweep(*world_, view, *history_, mount_, core::MonotonicClock::now(),
+                                         options_.max_state_age, may_wait);
+  if (o == SweepOutcome::kWait) {
+    if (!waiting_) ++counters_.scans_held;
+    waiting_ = true;
+    return false;
+  }
+  waiting_ = false;
+  counters_.points_dropped += scan.points().size() - n;
+  count(o);
+  return true;
+}
+
+void PlannerComponent::count(SweepOutcome o) noexcept {
+  switch (o) {
+    case SweepOutcome::kIntegrated: ++counters_.scans_integrated; break;
+    case SweepOutcome::kRefused: ++counters_.scans_refused; break;
+    case SweepOutcome::kNoPose: ++counters_.scans_no_pose; break;
+    case SweepOutcome::kWait: break;
   }
 }
 
@@ -308,7 +327,12 @@ void PlannerComponent::join() noexcept {
   started_ = false;
   // The thread is gone and lidar_rx joined before us (App joins in start
   // order): this thread is now the queue's only consumer; take the last scans.
-  (void)take_scans(nullptr);
+  // No newer base pose comes now (fw_rx has stopped): no waiting.
+  (void)take_scans(nullptr, false);
+  if (held_) {
+    (void)rx_->release_scan(held_handle_);
+    held_ = false;
+  }
   try {
     if (!options_.checkpoint_path.empty()) checkpoint();
     world_->flush();
@@ -317,6 +341,7 @@ void PlannerComponent::join() noexcept {
     os << "planner stats: scans_integrated=" << counters_.scans_integrated
        << " scans_refused=" << counters_.scans_refused
        << " scans_no_pose=" << counters_.scans_no_pose
+       << " scans_held=" << counters_.scans_held
        << " points_dropped=" << counters_.points_dropped << " map_nodes=" << world_->tree().size()
        << " frontiers=" << world_->frontier_count()
        << " memory_cap_reached=" << m.memory_cap_reached

@@ -33,6 +33,7 @@ std::string to_json(const RunStatsReport& r) {
   j["planner_iterations"] = p.counters.iterations;
   j["scans_integrated"] = p.counters.scans_integrated;
   j["scans_no_pose"] = p.counters.scans_no_pose;
+  j["scans_held"] = p.counters.scans_held;
   j["scans_refused"] = p.counters.scans_refused;
   j["points_dropped"] = p.counters.points_dropped;
   j["checkpoints_written"] = p.counters.checkpoints_written;

@@ -19,3 +19,4 @@ if(TARGET nlohmann_json::nlohmann_json)
   stage_add_test(run_stats_test SOURCES run_stats_test.cpp
                  LIBS stage::app nlohmann_json::nlohmann_json LABELS unit)
 endif()
+stage_add_test(sweep_placement_test SOURCES sweep_placement_test.cpp LIBS stage::app LABELS unit)

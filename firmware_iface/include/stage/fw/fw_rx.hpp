@@ -26,6 +26,10 @@ namespace stage::fw {
 class FwRx {
  public:
   using ClockFn = core::Time (*)() noexcept;
+  /// Called on fw_rx's thread after each accepted frame, with the link that
+  /// took it (e.g. to record every complete state: BaseLink::counters()
+  /// .states_published moved). Must be real-time safe.
+  using FrameHook = void (*)(void* context, const BaseLink& link) noexcept;
 
   struct RunResult {
     std::size_t frames = 0;    ///< frames received
@@ -37,6 +41,13 @@ class FwRx {
   /// `transport` and `link` must outlive the FwRx. batch_frames >= 1.
   FwRx(CanTransport& transport, BaseLink& link, std::size_t batch_frames = 32,
        ClockFn clock = &core::MonotonicClock::now);
+
+  /// Before the thread runs: `hook(context, link)` after each accepted frame
+  /// (null: none).
+  void set_frame_hook(FrameHook hook, void* context) noexcept {
+    hook_ = hook;
+    hook_context_ = context;
+  }
 
   /// Waits up to `timeout` for frames, processes them, then runs
   /// BaseLink::update(clock()). Real-time safe.
@@ -55,6 +66,8 @@ class FwRx {
   CanTransport& transport_;
   BaseLink& link_;
   ClockFn clock_;
+  FrameHook hook_ = nullptr;
+  void* hook_context_ = nullptr;
   std::vector<CanFrame> buffer_;
   core::LatencyHistogram frame_age_;
   core::LatencyHistogram processing_time_;

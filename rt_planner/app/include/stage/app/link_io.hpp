@@ -1,13 +1,15 @@
 // The conversions between the firmware link and the planner's cores that
 // stage_planner's threads run, shared with stage_sim's lockstep mode (which
 // runs the same cores in one thread): the base pose of a firmware state, a
-// VLP-16 scan as the map's point type, the controller's inputs from the
-// link, and one controller tick's frames. All functions are real-time safe
+// VLP-16 scan as the map's point type, the base pose history's writer, the
+// placement of a sweep with that history (per-point deskew), the
+// controller's inputs from the link, and one controller tick's frames. All functions are real-time safe
 // (noexcept, no allocation).
 #pragma once
 
 #include <Eigen/Geometry>
 #include <array>
+#include <atomic>
 #include <cstddef>
 #include <span>
 
@@ -16,7 +18,9 @@
 #include "stage/core/time.hpp"
 #include "stage/fw/base_link.hpp"
 #include "stage/fw/planner_tx.hpp"
+#include "stage/map/pose_history.hpp"
 #include "stage/map/scan_view.hpp"
+#include "stage/map/world_model.hpp"
 #include "stage/velodyne/scan.hpp"
 
 namespace stage::app {
@@ -27,6 +31,47 @@ Eigen::Isometry3d base_pose(const fw::RobotState& s) noexcept;
 /// Copies the scan's points into `out`; returns how many (points beyond
 /// out.size() are left out; the caller counts scan.size() - return).
 std::size_t to_map_points(const velodyne::Scan& scan, std::span<map::PointXYZT> out) noexcept;
+
+/// The pose history's writer (docs/world_model.md, "Pose history and
+/// deskew"): fw_rx's thread (FwRx frame hook) or lockstep's loop calls
+/// observe() after each frame the link accepted; every newly completed state
+/// with a valid pose goes into the history as base_pose(state) at its stamp
+/// (bad poses and stamps going backwards are counted by the history).
+class PoseFeed {
+ public:
+  explicit PoseFeed(map::PoseHistory& history) noexcept : history_(history) {}
+  /// The link's owner thread. Real-time safe.
+  void observe(const fw::BaseLink& link) noexcept;
+  /// FwRx::FrameHook form of observe (context: the PoseFeed).
+  static void hook(void* context, const fw::BaseLink& link) noexcept {
+    static_cast<PoseFeed*>(context)->observe(link);
+  }
+  /// States not recorded because the base's localisation was invalid.
+  std::uint64_t pose_invalid() const noexcept { return pose_invalid_.load(std::memory_order_relaxed); }
+
+ private:
+  map::PoseHistory& history_;
+  std::uint64_t seen_ = 0;  // states_published already looked at
+  std::atomic<std::uint64_t> pose_invalid_{0};
+};
+
+/// What became of a sweep offered to integrate_sweep.
+enum class SweepOutcome : std::uint8_t {
+  kIntegrated,
+  kRefused,  ///< the world model refused it (e.g. out of the map bounds)
+  kWait,     ///< its end is after the newest pose: offer it again later
+  kNoPose,   ///< the history does not cover it (and will not)
+};
+
+/// The one placement of a sweep in stage_planner's planner thread and in
+/// stage_sim lockstep (docs/world_model.md, "Pose history and deskew"):
+/// every point deskewed with history(t) * T_base_sensor. A sweep whose end
+/// is after the newest pose (or with no pose yet) is kWait while `may_wait`
+/// and now - scan end <= max_wait, else kNoPose; so are sweeps before the
+/// oldest pose or across a gap. Real-time safe.
+SweepOutcome integrate_sweep(map::WorldModel& world, const map::ScanView& scan,
+                             const map::PoseHistory& history, const Eigen::Isometry3d& T_base_sensor,
+                             core::Time now, core::Duration max_wait, bool may_wait) noexcept;
 
 /// What the process tells the controller besides the link (docs/control.md,
 /// "Stops"): another thread failed (a controlled stop, reason planner_fault),

@@ -11,9 +11,16 @@
 // replay of a capture: `fixed_pose` is the sensor's pose in the world).
 // Present when the config has `lidar:` and `map:` sections.
 //
-// With `firmware`, the whole scan is placed with the latest base state (one
-// pose per scan, no deskew): a pose history to interpolate per point over the
-// sweep (WorldModel::integrate with two poses) is the next step.
+// With `firmware`, every sweep is deskewed point by point with fw_rx's base
+// pose history (FirmwareComponent::pose_history(), integrate_sweep in
+// link_io.hpp, docs/world_model.md "Pose history and deskew"): each point is
+// placed with the sensor pose at its own time. A sweep whose end is after the
+// newest pose is held (the queue's head, not released) and offered again at
+// the next pass, until the history covers it or max_state_age has passed
+// since its end (then counted in scans_no_pose and dropped); a sweep the
+// history no longer or never covers (before the oldest pose, across a gap)
+// is counted in scans_no_pose. At stop, the remaining sweeps are placed
+// without waiting.
 //
 // Mission (`planner.mission`, docs/mission.md): every iteration, scan or no
 // scan (the update never waits for one), the thread reads the robot's
@@ -41,6 +48,7 @@
 #include "stage/app/controller_component.hpp"
 #include "stage/app/firmware_component.hpp"
 #include "stage/app/lidar_component.hpp"
+#include "stage/app/link_io.hpp"
 #include "stage/app/log.hpp"
 #include "stage/app/planner_options.hpp"
 #include "stage/control/types.hpp"
@@ -83,7 +91,8 @@ class PlannerComponent final : public Component {
   struct Counters {
     std::uint64_t scans_integrated = 0;
     std::uint64_t scans_refused = 0;   ///< the world model refused the scan
-    std::uint64_t scans_no_pose = 0;   ///< no fresh robot state
+    std::uint64_t scans_no_pose = 0;   ///< the pose history did not cover the sweep
+    std::uint64_t scans_held = 0;      ///< sweeps held for a newer base pose (then placed or not)
     std::uint64_t points_dropped = 0;  ///< beyond the conversion buffer
     std::uint64_t checkpoints_written = 0;
     std::uint64_t checkpoint_failures = 0;
@@ -112,8 +121,11 @@ class PlannerComponent final : public Component {
   void run(std::stop_token stop, Heartbeat alive);
   /// Integrates every queued scan; true when there was one. The queue's
   /// consumer only (the planner thread, or join() after it ended).
-  bool take_scans(const Heartbeat* alive) noexcept;
-  void integrate(const velodyne::Scan& scan) noexcept;
+  /// `may_wait`: a sweep not yet covered by the pose history is held.
+  bool take_scans(const Heartbeat* alive, bool may_wait) noexcept;
+  /// False: held (kWait), offer it again later.
+  bool integrate(const velodyne::Scan& scan, bool may_wait) noexcept;
+  void count(SweepOutcome o) noexcept;
   /// One mission update at `now` (no-op without a mission).
   /// The controller's feedback: logs its mode changes (an e-stop, a stop, the
   /// recovery) and holds the mission's stall clock while it holds the robot.
@@ -127,6 +139,10 @@ class PlannerComponent final : public Component {
   const FirmwareComponent* firmware_;
   velodyne::LidarRx* rx_ = nullptr;
   const fw::BaseLink* link_ = nullptr;
+  const map::PoseHistory* history_ = nullptr;
+  velodyne::LidarRx::ScanHandle held_handle_{};
+  bool held_ = false;     ///< held_handle_ is popped, not yet released
+  bool waiting_ = false;  ///< the held sweep was already counted in scans_held
   const Logger& log_;
   std::unique_ptr<map::WorldModel> world_;
   std::vector<map::PointXYZT> points_;  ///< conversion buffer, sized at start

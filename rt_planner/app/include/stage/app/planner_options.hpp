@@ -13,6 +13,7 @@
 #include "stage/core/config.hpp"
 #include "stage/core/time.hpp"
 #include "stage/explore/route_mission.hpp"
+#include "stage/map/pose_history.hpp"
 
 namespace stage::app {
 
@@ -54,7 +55,13 @@ struct PlannerOptions {
   /// kFirmware: the lidar in the base frame (x forward, y left, z up).
   PoseOptions sensor_mount{.z_m = 0.5};
   /// kFirmware: a state older than this at the scan's end is not used [ms].
+  /// A sweep whose end is after the newest base pose is held until the pose
+  /// history covers it, at most this long past its end (docs/world_model.md,
+  /// "Pose history and deskew").
   core::Duration max_state_age = core::from_ms(200);
+  /// kFirmware: the base poses every sweep is deskewed with
+  /// (`planner.pose_history`: capacity, max_gap_ms).
+  map::PoseHistoryConfig pose_history{};
   /// Map checkpoint file; empty = no checkpoints.
   std::string checkpoint_path{};
   core::Duration checkpoint_period = core::from_seconds(60.0);
@@ -69,6 +76,7 @@ struct PlannerOptions {
 };
 
 void read_config(core::config::Node& node, PoseOptions& out);
+void read_config(core::config::Node& node, map::PoseHistoryConfig& out);
 void read_config(core::config::Node& node, MissionOptions& out);
 void read_config(core::config::Node& node, PlannerOptions& out);
 
