@@ -201,5 +201,18 @@ TEST(AppConfig, LoadAppConfigNamesTheFileInErrors) {
   }
 }
 
+// planner.pose_history (docs/configuration.md): read with its ranges.
+TEST(AppConfig, PlannerPoseHistoryKeys) {
+  const std::string base = "lidar: {}\nmap: {}\nplanner:\n  pose_source: fixed\n  pose_history: ";
+  const AppConfig c = load(base + "{capacity: 64, max_gap_ms: 50}\n");
+  ASSERT_TRUE(c.planner.has_value());
+  EXPECT_EQ(c.planner->pose_history.capacity, 64u);
+  EXPECT_EQ(c.planner->pose_history.max_gap, core::from_ms(50));
+  EXPECT_EQ(load("lidar: {}\nmap: {}\nplanner: {pose_source: fixed}\n").planner->pose_history.capacity, 512u);
+  EXPECT_THAT(problems_of(base + "{capacity: 1}\n"), Contains(HasSubstr("pose_history.capacity")));
+  EXPECT_THAT(problems_of(base + "{max_gap_ms: 0}\n"), Contains(HasSubstr("pose_history.max_gap_ms")));
+  EXPECT_THAT(problems_of(base + "{size: 3}\n"), Contains(HasSubstr("unknown key")));
+}
+
 }  // namespace
 }  // namespace stage::app
