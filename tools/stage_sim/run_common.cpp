@@ -60,7 +60,6 @@ RunRecorder::RunRecorder(const Scenario& scenario, Plant& plant, std::string mod
       coverage_(plant.world(), plant.start_pose().position_m, plant.world().effective_bounds()),
       next_series_(start),
       next_progress_(start) {
-  const double grow = scenario.planner.map ? scenario.planner.map->resolution_m : 0.2;
   const auto& specs = plant.scene().events();
   for (std::size_t i = 0; i < specs.size(); ++i) {
     const sim::SceneEventSpec& spec = specs[i];
@@ -74,8 +73,6 @@ RunRecorder::RunRecorder(const Scenario& scenario, Plant& plant, std::string mod
         if (r.name == spec.region) b = r.box;
       }
     }
-    b.min_m.array() -= grow;
-    b.max_m.array() += grow;
     w.box = b;
     watches_.push_back(w);
     if (spec.reopen_at) {
@@ -106,7 +103,7 @@ void RunRecorder::poll_events(core::Time now) {
 }
 
 namespace {
-constexpr int kProbe = 4;  // a kProbe^3 lattice over each changed box (grown)
+constexpr int kProbe = 4;  // a kProbe^3 lattice over each changed box
 }  // namespace
 
 std::vector<Eigen::Vector3d> RunRecorder::probe_points() const {

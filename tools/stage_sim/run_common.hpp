@@ -65,15 +65,15 @@ class RunRecorder {
 
  private:
   // One per scene change (and one per re-open), from the start: the map is
-  // probed on a lattice over the changed box grown by one map voxel (a scan
-  // placed with one pose blurs a face by the motion over the sweep); the
-  // last probe before the change fired is the baseline.
+  // probed on a lattice over the changed box (sweeps are deskewed point by
+  // point, so a face lands where it is: no margin); the last probe before
+  // the change fired is the baseline.
   struct Watch {
     std::size_t event = 0;
     bool reopened = false;
     std::string name;
     std::string action;
-    sim::Box box;               ///< the probed box (grown)
+    sim::Box box;               ///< the probed box
     bool fired = false;
     core::Time fired_at{};
     std::size_t voxels = 0;
