@@ -9,7 +9,8 @@ namespace {
 constexpr std::uint8_t kPartXy = 1;
 constexpr std::uint8_t kPartZYaw = 2;
 constexpr std::uint8_t kPartVel = 4;
-constexpr std::uint8_t kAllParts = kPartXy | kPartZYaw | kPartVel;
+constexpr std::uint8_t kPartAttitude = 8;
+constexpr std::uint8_t kAllParts = kPartXy | kPartZYaw | kPartVel | kPartAttitude;
 
 }  // namespace
 
@@ -131,6 +132,9 @@ void BaseLink::apply(const Decoded& d, core::Time t) noexcept {
       status_.motors_powered = m->motors_powered;
       status_.low_battery = m->low_battery;
       status_.base_command_timeout = m->command_timeout;
+      status_.base_protocol_version = m->protocol_version;
+      status_.protocol_mismatch = m->protocol_version != kProtocolVersion;
+      if (status_.protocol_mismatch) ++counters_.heartbeats_wrong_version;
       heartbeat_estop_active_ = m->estop_active;
       if (m->estop_active) latch_estop();
       break;
@@ -138,6 +142,7 @@ void BaseLink::apply(const Decoded& d, core::Time t) noexcept {
     case MessageKind::kBaseStatePoseXy:
     case MessageKind::kBaseStatePoseZYaw:
     case MessageKind::kBaseStateVel:
+    case MessageKind::kBaseStateAttitude:
       add_state_part(d, t);
       break;
     case MessageKind::kBaseFault:
@@ -153,11 +158,16 @@ void BaseLink::apply(const Decoded& d, core::Time t) noexcept {
   }
 }
 
+void BaseLink::drop_incomplete_state() noexcept {
+  ++counters_.states_incomplete;
+  // Everything but the attitude: a version 1 base (section 4.1).
+  if (partial_.parts == (kAllParts & ~kPartAttitude)) ++counters_.states_missing_attitude;
+  partial_.parts = 0;
+}
+
 void BaseLink::add_state_part(const Decoded& d, core::Time t) noexcept {
-  if (partial_.parts != 0 && partial_.sequence != d.counter) {
-    ++counters_.states_incomplete;  // a newer sample started before this one completed
-    partial_.parts = 0;
-  }
+  // A newer sample started before this one completed.
+  if (partial_.parts != 0 && partial_.sequence != d.counter) drop_incomplete_state();
   if (partial_.parts == 0) {
     partial_.sequence = d.counter;
     partial_.first = t;
@@ -172,6 +182,9 @@ void BaseLink::add_state_part(const Decoded& d, core::Time t) noexcept {
   } else if (const auto* v = std::get_if<StateVel>(&d.message)) {
     partial_.vel = *v;
     partial_.parts |= kPartVel;
+  } else if (const auto* a = std::get_if<StateAttitude>(&d.message)) {
+    partial_.attitude = *a;
+    partial_.parts |= kPartAttitude;
   }
   if (partial_.parts != kAllParts) return;
   partial_.parts = 0;
@@ -188,6 +201,8 @@ void BaseLink::add_state_part(const Decoded& d, core::Time t) noexcept {
   s.y_m = partial_.xy.y_m;
   s.z_m = partial_.zyaw.z_m;
   s.yaw_rad = partial_.zyaw.yaw_rad;
+  s.roll_rad = partial_.attitude.roll_rad;
+  s.pitch_rad = partial_.attitude.pitch_rad;
   s.vx_mps = partial_.vel.vx_mps;
   s.vy_mps = partial_.vel.vy_mps;
   s.vz_mps = partial_.vel.vz_mps;
@@ -229,6 +244,12 @@ EStopResetResult BaseLink::reset_estop(core::Time now) noexcept {
 const LinkStatus& BaseLink::update(core::Time now) noexcept {
   if (reset_requested_.exchange(false, std::memory_order_acq_rel)) (void)reset_estop(now);
   status_.now = now;
+  // A sample still incomplete a whole window after its first frame cannot
+  // complete any more (section 4): dropped now, so that a version 1 base's
+  // samples without attitude are counted as they come (section 4.1).
+  if (partial_.parts != 0 && now - partial_.first > config_.state_assembly_window) {
+    drop_incomplete_state();
+  }
   const bool was_up = status_.link_up;
   status_.link_up = have_heartbeat_ && now - status_.last_heartbeat <= config_.heartbeat_timeout;
   if (was_up && !status_.link_up) ++counters_.link_lost;

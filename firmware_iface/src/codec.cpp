@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdlib>
 #include <numbers>
 
 namespace stage::fw {
@@ -29,6 +30,7 @@ constexpr std::array kBaseHeartbeatSignals{
     SignalSpec{"motors_powered", 11, 1, false, 1.0, 0.0, 0.0, 1.0, ""},
     SignalSpec{"low_battery", 12, 1, false, 1.0, 0.0, 0.0, 1.0, ""},
     SignalSpec{"command_timeout", 13, 1, false, 1.0, 0.0, 0.0, 1.0, ""},
+    SignalSpec{"protocol_version", 16, 8, false, 1.0, 0.0, 0.0, 255.0, ""},
     kCounter, kCrc};
 
 // Velocity layout shared by PLANNER_VELOCITY_CMD and BASE_STATE_VEL.
@@ -56,6 +58,15 @@ constexpr std::array kPoseXySignals{
 constexpr std::array kPoseZYawSignals{
     SignalSpec{"z", 0, 24, true, 0.001, 0.0, -8388.608, 8388.607, "m"},
     SignalSpec{"yaw", 24, 16, true, 0.0001, 0.0, -3.1416, 3.1416, "rad"},
+    kCounter, kCrc};
+
+// Roll wraps like yaw; pitch of Z-Y-X Euler angles lies in [-pi/2, pi/2].
+constexpr double kAngleStepRad = 0.0001;
+constexpr double kRollLimitRad = 3.1416;
+constexpr double kPitchLimitRad = 1.5708;
+constexpr std::array kAttitudeSignals{
+    SignalSpec{"roll", 0, 16, true, kAngleStepRad, 0.0, -kRollLimitRad, kRollLimitRad, "rad"},
+    SignalSpec{"pitch", 16, 16, true, kAngleStepRad, 0.0, -kPitchLimitRad, kPitchLimitRad, "rad"},
     kCounter, kCrc};
 
 constexpr std::array kFaultSignals{
@@ -90,6 +101,8 @@ constexpr std::array<MessageSpec, kMessageKindCount> kMessages{{
      Direction::kBaseToPlanner, 20, kPoseZYawSignals},
     {MessageKind::kBaseStateVel, can_id::kBaseStateVel, "BASE_STATE_VEL", 8,
      Direction::kBaseToPlanner, 20, kVelocitySignals},
+    {MessageKind::kBaseStateAttitude, can_id::kBaseStateAttitude, "BASE_STATE_ATTITUDE", 8,
+     Direction::kBaseToPlanner, 20, kAttitudeSignals},
     {MessageKind::kBaseFault, can_id::kBaseFault, "BASE_FAULT", 8, Direction::kBaseToPlanner, 1000,
      kFaultSignals},
     {MessageKind::kBaseBattery, can_id::kBaseBattery, "BASE_BATTERY", 8, Direction::kBaseToPlanner,
@@ -280,6 +293,7 @@ CanFrame encode(const BaseHeartbeat& msg, std::uint8_t counter, EncodeStats* sta
   w.set(5, msg.motors_powered);
   w.set(6, msg.low_battery);
   w.set(7, msg.command_timeout);
+  w.set(8, static_cast<double>(msg.protocol_version));
   return w.finish(counter);
 }
 
@@ -331,6 +345,13 @@ CanFrame encode(const StatePoseZYaw& msg, std::uint8_t counter, EncodeStats* sta
 
 CanFrame encode(const StateVel& msg, std::uint8_t counter, EncodeStats* stats) noexcept {
   return encode_velocity(MessageKind::kBaseStateVel, msg, counter, stats);
+}
+
+CanFrame encode(const StateAttitude& msg, std::uint8_t counter, EncodeStats* stats) noexcept {
+  Writer w = writer(MessageKind::kBaseStateAttitude, stats);
+  w.set(0, wrap_pi(msg.roll_rad));
+  w.set(1, msg.pitch_rad);
+  return w.finish(counter);
 }
 
 CanFrame encode(const FaultReport& msg, std::uint8_t counter, EncodeStats* stats) noexcept {
@@ -411,6 +432,7 @@ Decoded decode(const CanFrame& frame) noexcept {
       hb.motors_powered = r.flag(5);
       hb.low_battery = r.flag(6);
       hb.command_timeout = r.flag(7);
+      hb.protocol_version = static_cast<std::uint8_t>(r.raw(8));
       out.message = hb;
       break;
     }
@@ -445,6 +467,20 @@ Decoded decode(const CanFrame& frame) noexcept {
     case MessageKind::kBaseStateVel:
       out.message = StateVel{r.phys(0), r.phys(1), r.phys(2), r.phys(3)};
       break;
+    case MessageKind::kBaseStateAttitude: {
+      // The 16-bit fields hold more than the ranges: a raw value beyond
+      // them is not an angle this protocol sends.
+      // Compared as raw steps (the limits are whole steps; see set_physical).
+      const std::int64_t roll = r.raw(0);
+      const std::int64_t pitch = r.raw(1);
+      if (std::llabs(roll) > std::llround(kRollLimitRad / kAngleStepRad) ||
+          std::llabs(pitch) > std::llround(kPitchLimitRad / kAngleStepRad)) {
+        out.status = DecodeStatus::kBadValue;
+        break;
+      }
+      out.message = StateAttitude{r.phys(0), r.phys(1)};
+      break;
+    }
     case MessageKind::kBaseFault:
       out.message = FaultReport{static_cast<std::uint16_t>(r.raw(0)),
                                 static_cast<std::uint8_t>(r.raw(1)),

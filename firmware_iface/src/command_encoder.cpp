@@ -72,9 +72,11 @@ CanFrame BaseFrameEncoder::heartbeat(const BaseHeartbeat& msg, core::Time now) n
 }
 
 StateFrames BaseFrameEncoder::state(const StatePoseXy& xy, const StatePoseZYaw& zyaw,
-                                    const StateVel& vel, core::Time now) noexcept {
+                                    const StateVel& vel, const StateAttitude& attitude,
+                                    core::Time now) noexcept {
   const std::uint8_t c = next(MessageKind::kBaseStatePoseXy);
-  return StateFrames{make(xy, c, now), make(zyaw, c, now), make(vel, c, now)};
+  return StateFrames{make(xy, c, now), make(zyaw, c, now), make(vel, c, now),
+                     make(attitude, c, now)};
 }
 
 CanFrame BaseFrameEncoder::fault(const FaultReport& msg, core::Time now) noexcept {

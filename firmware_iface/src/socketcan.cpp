@@ -21,10 +21,10 @@
 namespace stage::fw {
 namespace {
 
-constexpr std::array<std::uint32_t, 7> kBaseIds{
-    can_id::kBaseEStop,        can_id::kBaseHeartbeat,  can_id::kBaseStatePoseXy,
-    can_id::kBaseStatePoseZYaw, can_id::kBaseStateVel,  can_id::kBaseFault,
-    can_id::kBaseBattery};
+constexpr std::array<std::uint32_t, 8> kBaseIds{
+    can_id::kBaseEStop,         can_id::kBaseHeartbeat,     can_id::kBaseStatePoseXy,
+    can_id::kBaseStatePoseZYaw, can_id::kBaseStateVel,      can_id::kBaseStateAttitude,
+    can_id::kBaseFault,         can_id::kBaseBattery};
 
 [[noreturn]] void fail(int fd, const std::string& what) {
   const int err = errno;

@@ -554,12 +554,14 @@ fw::FaultReport BaseFirmwareSim::fault_report() const noexcept {
 }
 
 void BaseFirmwareSim::state_sample(core::Time now, const RobotState& truth, fw::StatePoseXy& xy,
-                                   fw::StatePoseZYaw& zyaw, fw::StateVel& vel) noexcept {
+                                   fw::StatePoseZYaw& zyaw, fw::StateVel& vel,
+                                   fw::StateAttitude& attitude) noexcept {
   const double x = truth.position_m.x();
   const double y = truth.position_m.y();
   const double z = truth.position_m.z();
   const bool finite = std::isfinite(x) && std::isfinite(y) && std::isfinite(z) &&
-                      std::isfinite(truth.yaw_rad);
+                      std::isfinite(truth.yaw_rad) && std::isfinite(truth.roll_rad) &&
+                      std::isfinite(truth.pitch_rad);
   if (!have_pivot_ && finite) {
     have_pivot_ = true;
     pivot_x_m_ = x;
@@ -592,6 +594,10 @@ void BaseFirmwareSim::state_sample(core::Time now, const RobotState& truth, fw::
   vel.vy_mps = truth.body_velocity_mps.y();
   vel.vz_mps = options_.kind == fw::BaseKind::kLegged ? 0.0 : truth.body_velocity_mps.z();
   vel.yaw_rate_radps = truth.yaw_rate_rps;
+  // Roll and pitch as the base's IMU sees them: against gravity, so the
+  // odometry's heading drift does not enter (docs/base_firmware_sim.md).
+  attitude.roll_rad = truth.roll_rad;
+  attitude.pitch_rad = truth.pitch_rad;
 }
 
 std::size_t BaseFirmwareSim::poll(core::Time now, const RobotState& truth,
@@ -642,16 +648,15 @@ std::size_t BaseFirmwareSim::poll(core::Time now, const RobotState& truth,
     out[n++] = encoder_.heartbeat(hb, now);
   }
   if (state_slot_.due(now, options_.state_period) &&
-      produce(state_slot_, options_.state_period, 3, silenced(OutageKind::kState))) {
+      produce(state_slot_, options_.state_period, fw::StateFrames::kCount,
+              silenced(OutageKind::kState))) {
     fw::StatePoseXy xy{};
     fw::StatePoseZYaw zyaw{};
     fw::StateVel vel{};
-    state_sample(now, truth, xy, zyaw, vel);
+    fw::StateAttitude attitude{};
+    state_sample(now, truth, xy, zyaw, vel, attitude);
     if ((outage & (1U << static_cast<unsigned>(OutageKind::kPoseInvalid))) != 0) xy.pose_valid = false;
-    const fw::StateFrames f = encoder_.state(xy, zyaw, vel, now);
-    out[n++] = f.pose_xy;
-    out[n++] = f.pose_zyaw;
-    out[n++] = f.vel;
+    for (const fw::CanFrame& f : encoder_.state(xy, zyaw, vel, attitude, now).all()) out[n++] = f;
   }
   const bool fault_due = fault_count_ > 0 && fault_slot_.due(now, options_.fault_period);
   if ((fault_changed_ || fault_due) &&

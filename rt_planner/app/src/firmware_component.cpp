@@ -67,7 +67,17 @@ std::string FirmwareComponent::format_status(const fw::LinkStatus& s, const fw::
      << " estop_active=" << s.estop_active << " estop_latched=" << s.estop_latched
      << " frames_accepted=" << accepted << " frames_rejected=" << rejected
      << " unknown_id=" << c.unknown_id << " states_published=" << c.states_published
-     << " link_lost=" << c.link_lost << " bus_off_events=" << c.bus_off_events;
+     << " link_lost=" << c.link_lost << " bus_off_events=" << c.bus_off_events
+     << " states_incomplete=" << c.states_incomplete
+     << " states_missing_attitude=" << c.states_missing_attitude
+     << " base_protocol=" << static_cast<unsigned>(s.base_protocol_version)
+     << " protocol_mismatch=" << s.protocol_mismatch;
+  // docs/firmware_protocol.md section 4.1: a version 1 base never yields a state.
+  if (s.protocol_mismatch) {
+    os << " (the base speaks protocol version " << static_cast<unsigned>(s.base_protocol_version)
+       << ", this planner needs " << static_cast<unsigned>(fw::kProtocolVersion)
+       << ": update the base firmware)";
+  }
   return os.str();
 }
 

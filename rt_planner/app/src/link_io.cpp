@@ -6,7 +6,12 @@ namespace stage::app {
 Eigen::Isometry3d base_pose(const fw::RobotState& s) noexcept {
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
   t.translation() = Eigen::Vector3d(s.x_m, s.y_m, s.z_m);
-  t.linear() = Eigen::AngleAxisd(s.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  // Z-Y-X (yaw, pitch, roll) as in messages.hpp: a body vector is rolled
+  // about x, pitched about y, then turned about z.
+  t.linear() = (Eigen::AngleAxisd(s.yaw_rad, Eigen::Vector3d::UnitZ()) *
+                Eigen::AngleAxisd(s.pitch_rad, Eigen::Vector3d::UnitY()) *
+                Eigen::AngleAxisd(s.roll_rad, Eigen::Vector3d::UnitX()))
+                   .toRotationMatrix();
   return t;
 }
 
@@ -24,6 +29,8 @@ control::LoopInputs LinkInputs::read(bool state_new, const fw::RobotState& s,
                                      const control::PathSegment* segment,
                                      ProcessSignals process) noexcept {
   if (state_new && s.valid && s.pose_valid) {
+    // Planar on purpose: the NMPC uses the heading; roll and pitch only
+    // place sensor data (base_pose).
     state_ = {s.stamp, s.x_m, s.y_m, s.z_m, s.yaw_rad};
     have_state_ = true;
   }

@@ -197,15 +197,15 @@ TEST(UdpCanTunnel, SendsAndReceivesBothWaysOnLoopback) {
   EXPECT_GE(at_base[0].timestamp, before - core::from_ms(1));
   EXPECT_LE(at_base[0].timestamp, core::MonotonicClock::now() + core::from_ms(1));
 
-  const StateFrames s = base.state(StatePoseXy{1, 2, true}, StatePoseZYaw{}, StateVel{});
-  const std::array<CanFrame, 3> batch{s.pose_xy, s.pose_zyaw, s.vel};
-  ASSERT_EQ(p.base.send_batch(batch), TxStatus::kOk);
-  const auto at_planner = receive_n(p.planner, 3);
-  ASSERT_EQ(at_planner.size(), 3u);
+  const StateFrames s = base.state(StatePoseXy{1, 2, true}, StatePoseZYaw{}, StateVel{}, StateAttitude{});
+  ASSERT_EQ(p.base.send_batch(s.all()), TxStatus::kOk);
+  const auto at_planner = receive_n(p.planner, 4);
+  ASSERT_EQ(at_planner.size(), 4u);
   EXPECT_EQ(at_planner[2].id, can_id::kBaseStateVel);
-  EXPECT_EQ(at_planner[0].timestamp, at_planner[2].timestamp);  // one datagram
+  EXPECT_EQ(at_planner[3].id, can_id::kBaseStateAttitude);
+  EXPECT_EQ(at_planner[0].timestamp, at_planner[3].timestamp);  // one datagram
   EXPECT_EQ(p.planner.counters().tx_frames, 2u);
-  EXPECT_EQ(p.planner.counters().rx_frames, 3u);
+  EXPECT_EQ(p.planner.counters().rx_frames, 4u);
   EXPECT_EQ(p.planner.counters().rx_gaps, 0u);
 }
 
@@ -306,18 +306,17 @@ TEST(UdpCanTunnel, FwRxSupervisesASimulatedBaseOverUdp) {
     EXPECT_EQ(p.base.send(base.heartbeat(hb)), TxStatus::kOk);
     EXPECT_EQ(p.base.send(base.estop(EStop{})), TxStatus::kOk);
     const StateFrames s = base.state(StatePoseXy{100.0, -50.0, true}, StatePoseZYaw{2.5, 0.3},
-                                     StateVel{1.0, 0, 0.2, 0});
-    const std::array<CanFrame, 3> batch{s.pose_xy, s.pose_zyaw, s.vel};
-    EXPECT_EQ(p.base.send_batch(batch), TxStatus::kOk);
+                                     StateVel{1.0, 0, 0.2, 0}, StateAttitude{0.1, -0.05});
+    EXPECT_EQ(p.base.send_batch(s.all()), TxStatus::kOk);
   });
   base_thread.join();
   std::size_t accepted = 0;
   FwRx::RunResult r{};
-  for (int i = 0; i < 50 && accepted < 5; ++i) {
+  for (int i = 0; i < 50 && accepted < 6; ++i) {
     r = rx.run_once(core::from_ms(1000));
     accepted += r.accepted;
   }
-  ASSERT_EQ(accepted, 5u);
+  ASSERT_EQ(accepted, 6u);
   EXPECT_TRUE(r.link.link_up);
   EXPECT_EQ(r.link.base_mode, BaseMode::kFlying);
   EXPECT_TRUE(r.link.ok());
@@ -326,6 +325,8 @@ TEST(UdpCanTunnel, FwRxSupervisesASimulatedBaseOverUdp) {
   EXPECT_NEAR(st.x_m, 100.0, 1e-9);
   EXPECT_NEAR(st.z_m, 2.5, 1e-9);
   EXPECT_NEAR(st.vz_mps, 0.2, 1e-9);
+  EXPECT_NEAR(st.roll_rad, 0.1, 1e-4);
+  EXPECT_NEAR(st.pitch_rad, -0.05, 1e-4);
 
   ASSERT_EQ(p.base.send(base.estop(EStop{true, false, true, false})), TxStatus::kOk);
   accepted = 0;
@@ -350,11 +351,12 @@ TEST(UdpCanTunnel, SendAndReceiveAllocateNothing) {
   std::size_t at_base = 0;
   std::size_t accepted = 0;
   for (int i = 0; i < 100; ++i) {
-    const StateFrames s = base.state(StatePoseXy{0.1 * i, 0, true}, StatePoseZYaw{}, StateVel{});
-    const std::array<CanFrame, 3> batch{s.pose_xy, s.pose_zyaw, s.vel};
+    const StateFrames s =
+        base.state(StatePoseXy{0.1 * i, 0, true}, StatePoseZYaw{}, StateVel{}, StateAttitude{});
+    const auto batch = s.all();
     ASSERT_EQ(p.base.send_batch(batch), TxStatus::kOk);
     ASSERT_EQ(p.planner.send(planner.velocity(VelocityCommand{0.1, 0, 0, 0})), TxStatus::kOk);
-    for (int k = 0; k < 50 && accepted < 3u * static_cast<std::size_t>(i + 1); ++k) {
+    for (int k = 0; k < 50 && accepted < StateFrames::kCount * static_cast<std::size_t>(i + 1); ++k) {
       accepted += rx.run_once(core::from_ms(1000)).accepted;
     }
     for (int k = 0; k < 50 && at_base < static_cast<std::size_t>(i + 1); ++k) {
@@ -362,7 +364,7 @@ TEST(UdpCanTunnel, SendAndReceiveAllocateNothing) {
     }
   }
   EXPECT_EQ(guard.allocations(), 0u);
-  EXPECT_EQ(accepted, 300u);
+  EXPECT_EQ(accepted, 400u);
   EXPECT_EQ(at_base, 100u);
 }
 #endif

@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 #include <poll.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <memory>
@@ -95,6 +96,10 @@ struct Link {
     truth.position_m.y() += (s * a.vx_mps + c * a.vy_mps) * dt;
     truth.position_m.z() += a.vz_mps * dt;
     truth.yaw_rad += a.yaw_rate_rps * dt;
+    // Attitude of a robot walking across a slope that steepens (roll) and
+    // rises ahead (pitch): what the base sends in BASE_STATE_ATTITUDE.
+    truth.roll_rad = std::min(truth.roll_rad + 0.002, 0.3);
+    truth.pitch_rad = std::max(truth.pitch_rad - 0.001, -0.2);
     truth.body_velocity_mps = Eigen::Vector3d(a.vx_mps, a.vy_mps, a.vz_mps);
     truth.yaw_rate_rps = a.yaw_rate_rps;
     now += kStep;
@@ -125,6 +130,13 @@ TEST(BaseFirmwareSimLink, PlannerSeesLiveStateEqualToTruthAndTheBaseAppliesItsVe
   EXPECT_NEAR(s.x_m, sent_truth.position_m.x(), 1e-3);
   EXPECT_NEAR(s.y_m, sent_truth.position_m.y(), 1e-3);
   EXPECT_NEAR(s.yaw_rad, std::remainder(sent_truth.yaw_rad, 2.0 * std::numbers::pi), 1e-4);
+  EXPECT_NEAR(s.roll_rad, sent_truth.roll_rad, 1e-4);
+  EXPECT_NEAR(s.pitch_rad, sent_truth.pitch_rad, 1e-4);
+  EXPECT_GT(s.roll_rad, 0.19);  // it did change over the run
+  EXPECT_LT(s.pitch_rad, -0.09);
+  EXPECT_EQ(l.link.counters().states_incomplete, 0U);
+  EXPECT_EQ(l.link.counters().of(fw::MessageKind::kBaseStateAttitude).accepted,
+            l.link.counters().of(fw::MessageKind::kBaseStatePoseXy).accepted);
   EXPECT_NEAR(s.vx_mps, 0.5, 2e-3);
   EXPECT_NEAR(s.yaw_rate_radps, 0.2, 1e-3);
   // The robot moved under the planner's command: about 2 s at 0.5 m/s.

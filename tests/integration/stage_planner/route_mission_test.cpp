@@ -66,8 +66,9 @@ class FakeKinematicBase {
       last = now;
       if (now >= next_state) {
         const fw::StateFrames f = encoder_.state({x_m_, y_m_, true}, {z_m_, yaw_rad_},
-                                                 {cmd_.vx_mps, cmd_.vy_mps, cmd_.vz_mps, cmd_.yaw_rate_radps});
-        for (const auto& frame : {f.pose_xy, f.pose_zyaw, f.vel}) (void)tunnel_.send(frame);
+                                                 {cmd_.vx_mps, cmd_.vy_mps, cmd_.vz_mps, cmd_.yaw_rate_radps},
+                                                 fw::StateAttitude{});
+        for (const auto& frame : f.all()) (void)tunnel_.send(frame);
         next_state += core::from_ms(20);
       }
       if (now >= next_heartbeat) {

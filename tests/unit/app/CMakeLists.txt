@@ -10,6 +10,7 @@ stage_add_test(supervisor_test SOURCES supervisor_test.cpp LIBS stage::app LABEL
 stage_add_test(cpu_affinity_test SOURCES cpu_affinity_test.cpp LIBS stage::app LABELS unit)
 stage_add_test(log_test SOURCES log_test.cpp LIBS stage::app LABELS unit)
 stage_add_test(component_test SOURCES component_test.cpp LIBS stage::app LABELS unit)
+stage_add_test(app_link_io_test SOURCES link_io_test.cpp LIBS stage::app LABELS unit)
 stage_add_test(systemd_unit_test SOURCES systemd_unit_test.cpp LABELS unit)
 add_dependencies(systemd_unit_test stage_planner)  # verify needs the ExecStart binary
 stage_add_test(mission_config_test SOURCES mission_config_test.cpp LIBS stage::app LABELS unit)

@@ -54,10 +54,13 @@ class BaseLinkTest : public ::testing::Test {
   }
   void state(double t_ms, double x_m, double spread_ms = 0.0) {
     const StateFrames s = base_.state(StatePoseXy{x_m, -2.0, true}, StatePoseZYaw{0.5, 1.0},
-                                      StateVel{0.3, 0.0, 0.0, 0.1}, at_ms(t_ms));
+                                      StateVel{0.3, 0.0, 0.0, 0.1}, StateAttitude{0.05, -0.2},
+                                      at_ms(t_ms));
     EXPECT_EQ(link_.on_frame(s.pose_xy), FrameVerdict::kAccepted);
     EXPECT_EQ(link_.on_frame(s.pose_zyaw), FrameVerdict::kAccepted);
-    EXPECT_EQ(link_.on_frame(stamped(s.vel, at_ms(t_ms + spread_ms))), FrameVerdict::kAccepted);
+    EXPECT_EQ(link_.on_frame(s.vel), FrameVerdict::kAccepted);
+    EXPECT_EQ(link_.on_frame(stamped(s.attitude, at_ms(t_ms + spread_ms))),
+              FrameVerdict::kAccepted);
   }
   /// A healthy link at t_ms: heartbeat, inactive e-stop, state.
   void healthy(double t_ms) {
@@ -265,6 +268,8 @@ TEST_F(BaseLinkTest, AssemblesOneStateFromThreeFramesOfASample) {
   EXPECT_NEAR(s.y_m, -2.0, 1e-9);
   EXPECT_NEAR(s.z_m, 0.5, 1e-9);
   EXPECT_NEAR(s.yaw_rad, 1.0, 1e-4);
+  EXPECT_NEAR(s.roll_rad, 0.05, 1e-4);
+  EXPECT_NEAR(s.pitch_rad, -0.2, 1e-4);
   EXPECT_NEAR(s.vx_mps, 0.3, 1e-9);
   EXPECT_NEAR(s.yaw_rate_radps, 0.1, 1e-9);
   EXPECT_EQ(s.stamp, at_ms(0));
@@ -281,17 +286,100 @@ TEST_F(BaseLinkTest, AssemblesOneStateFromThreeFramesOfASample) {
 TEST_F(BaseLinkTest, IncompleteSampleIsReplacedNotMixed) {
   healthy(0);
   // Sample 1: only pose XY arrives (x = 5), then sample 2 completely (x = 7).
-  const StateFrames s1 = base_.state(StatePoseXy{5.0, 0, true}, StatePoseZYaw{9.0, 0}, StateVel{}, at_ms(20));
+  const StateFrames s1 = base_.state(StatePoseXy{5.0, 0, true}, StatePoseZYaw{9.0, 0}, StateVel{},
+                                     StateAttitude{}, at_ms(20));
   EXPECT_EQ(link_.on_frame(s1.pose_xy), FrameVerdict::kAccepted);
   EXPECT_NEAR(link_.latest_state().x_m, 1.0, 1e-9);
-  const StateFrames s2 = base_.state(StatePoseXy{7.0, 0, true}, StatePoseZYaw{3.0, 0}, StateVel{}, at_ms(40));
+  const StateFrames s2 = base_.state(StatePoseXy{7.0, 0, true}, StatePoseZYaw{3.0, 0}, StateVel{},
+                                     StateAttitude{}, at_ms(40));
   EXPECT_EQ(link_.on_frame(s2.pose_zyaw), FrameVerdict::kAccepted);
   EXPECT_EQ(link_.counters().states_incomplete, 1u);
   EXPECT_EQ(link_.on_frame(s2.pose_xy), FrameVerdict::kAccepted);
   EXPECT_EQ(link_.on_frame(s2.vel), FrameVerdict::kAccepted);
+  EXPECT_NEAR(link_.latest_state().x_m, 1.0, 1e-9);  // attitude still missing
+  EXPECT_EQ(link_.on_frame(s2.attitude), FrameVerdict::kAccepted);
   EXPECT_NEAR(link_.latest_state().x_m, 7.0, 1e-9);
   EXPECT_NEAR(link_.latest_state().z_m, 3.0, 1e-9);
   EXPECT_EQ(link_.latest_state().sequence, frame_counter(s2.vel));
+}
+
+TEST_F(BaseLinkTest, SampleIsCompleteOnlyWithItsAttitudeFrame) {
+  healthy(0);
+  const StateFrames s = base_.state(StatePoseXy{2.0, 0, true}, StatePoseZYaw{0.0, 0.3}, StateVel{},
+                                    StateAttitude{-0.1, 0.17453}, at_ms(20));
+  // Any order: the attitude frame first, the sample completes with the last part.
+  EXPECT_EQ(link_.on_frame(s.attitude), FrameVerdict::kAccepted);
+  EXPECT_EQ(link_.on_frame(s.vel), FrameVerdict::kAccepted);
+  EXPECT_EQ(link_.on_frame(s.pose_xy), FrameVerdict::kAccepted);
+  EXPECT_EQ(link_.counters().states_published, 1u);
+  EXPECT_EQ(link_.on_frame(s.pose_zyaw), FrameVerdict::kAccepted);
+  EXPECT_EQ(link_.counters().states_published, 2u);
+  EXPECT_NEAR(link_.latest_state().roll_rad, -0.1, 1e-4);
+  EXPECT_NEAR(link_.latest_state().pitch_rad, 0.17453, 1e-4);
+  EXPECT_NEAR(link_.latest_state().yaw_rad, 0.3, 1e-4);
+  EXPECT_EQ(link_.counters().of(MessageKind::kBaseStateAttitude).accepted, 2u);
+}
+
+TEST_F(BaseLinkTest, RejectedAttitudeFramesAreCountedAndNotAssembled) {
+  healthy(0);
+  const StateFrames s = base_.state(StatePoseXy{3.0, 0, true}, StatePoseZYaw{}, StateVel{},
+                                    StateAttitude{0.2, 0.1}, at_ms(20));
+  CanFrame bad_crc = s.attitude;
+  bad_crc.data[0] ^= 0x01;
+  EXPECT_EQ(link_.on_frame(bad_crc), FrameVerdict::kBadCrc);
+  // Pitch beyond pi/2 (raw 20000), correctly sealed: a bad value.
+  CanFrame bad_pitch = s.attitude;
+  set_raw_bits(bad_pitch.data, 16, 16, 20000);
+  seal_frame(bad_pitch, frame_counter(s.attitude));
+  EXPECT_EQ(link_.on_frame(bad_pitch), FrameVerdict::kBadValue);
+  CanFrame short_frame = s.attitude;
+  short_frame.dlc = 6;
+  EXPECT_EQ(link_.on_frame(short_frame), FrameVerdict::kBadDlc);
+  for (const CanFrame& f : {s.pose_xy, s.pose_zyaw, s.vel}) {
+    EXPECT_EQ(link_.on_frame(f), FrameVerdict::kAccepted);
+  }
+  EXPECT_NEAR(link_.latest_state().x_m, 1.0, 1e-9);  // not published without a valid attitude
+  const KindCounters& kc = link_.counters().of(MessageKind::kBaseStateAttitude);
+  EXPECT_EQ(kc.bad_crc, 1u);
+  EXPECT_EQ(kc.bad_value, 1u);
+  EXPECT_EQ(kc.bad_dlc, 1u);
+  EXPECT_EQ(kc.rejected(), 3u);
+  EXPECT_EQ(link_.on_frame(s.attitude), FrameVerdict::kAccepted);
+  EXPECT_NEAR(link_.latest_state().x_m, 3.0, 1e-9);
+}
+
+TEST_F(BaseLinkTest, VersionOneBaseIsDetectedAndItsStatesNeverComplete) {
+  // A version 1 base: protocol_version bits 0 (reserved), no BASE_STATE_ATTITUDE.
+  BaseHeartbeat old = ready_heartbeat();
+  old.protocol_version = 0;
+  for (int i = 0; i < 5; ++i) {
+    const double t = 20.0 * i;
+    EXPECT_EQ(heartbeat(t, old), FrameVerdict::kAccepted);
+    EXPECT_EQ(estop(t, false), FrameVerdict::kAccepted);
+    const StateFrames s = base_.state(StatePoseXy{1.0, 0, true}, StatePoseZYaw{}, StateVel{},
+                                      StateAttitude{}, at_ms(t));
+    for (const CanFrame& f : {s.pose_xy, s.pose_zyaw, s.vel}) {
+      EXPECT_EQ(link_.on_frame(f), FrameVerdict::kAccepted);
+    }
+    (void)link_.update(at_ms(t + 5.0));  // inside the window: still waiting
+  }
+  EXPECT_EQ(link_.counters().states_missing_attitude, 4u);  // replaced by the next sample
+  const LinkStatus& st = link_.update(at_ms(100.0));  // the last one's window is over
+  EXPECT_EQ(link_.counters().states_missing_attitude, 5u);
+  EXPECT_EQ(link_.counters().states_incomplete, 5u);
+  EXPECT_EQ(link_.counters().states_published, 0u);
+  EXPECT_EQ(link_.counters().heartbeats_wrong_version, 5u);
+  EXPECT_TRUE(st.link_up);
+  EXPECT_TRUE(st.protocol_mismatch);
+  EXPECT_EQ(st.base_protocol_version, 0);
+  EXPECT_FALSE(st.state_fresh);
+  EXPECT_FALSE(st.ok());  // no motion on a base that speaks the old protocol
+  // The same base updated to version 2: the mismatch clears with its heartbeat.
+  healthy(120);
+  const LinkStatus& now = link_.update(at_ms(121));
+  EXPECT_FALSE(now.protocol_mismatch);
+  EXPECT_EQ(now.base_protocol_version, kProtocolVersion);
+  EXPECT_TRUE(now.ok());
 }
 
 TEST_F(BaseLinkTest, SampleSpreadBeyondTheWindowIsDropped) {
@@ -432,8 +520,9 @@ TEST(BaseLinkRobustness, RandomAndMutatedFramesAreAllAccountedFor) {
         f = base.estop(EStop{byte(rng) < 8, false, false, false});
         break;
       case 4: {
-        const StateFrames s = base.state(StatePoseXy{1.0 * i, 0, true}, StatePoseZYaw{}, StateVel{});
-        f = (i % 3 == 0) ? s.pose_xy : (i % 3 == 1) ? s.pose_zyaw : s.vel;
+        const StateFrames s =
+            base.state(StatePoseXy{1.0 * i, 0, true}, StatePoseZYaw{}, StateVel{}, StateAttitude{});
+        f = s.all()[static_cast<std::size_t>(i) % StateFrames::kCount];
         break;
       }
       case 5:
@@ -489,19 +578,20 @@ TEST(FwRx, ProcessesABatchFromTheInProcessBusWithSimulatedTime) {
   g_sim_now_ns = 0;
   ASSERT_EQ(bus.a().send(base.heartbeat(ready_heartbeat(), at_ms(0))), TxStatus::kOk);
   ASSERT_EQ(bus.a().send(base.estop(EStop{}, at_ms(0))), TxStatus::kOk);
-  const StateFrames s = base.state(StatePoseXy{3.0, 4.0, true}, StatePoseZYaw{}, StateVel{}, at_ms(0));
-  for (const CanFrame& f : {s.pose_xy, s.pose_zyaw, s.vel}) ASSERT_EQ(bus.a().send(f), TxStatus::kOk);
+  const StateFrames s =
+      base.state(StatePoseXy{3.0, 4.0, true}, StatePoseZYaw{}, StateVel{}, StateAttitude{}, at_ms(0));
+  for (const CanFrame& f : s.all()) ASSERT_EQ(bus.a().send(f), TxStatus::kOk);
   g_sim_now_ns = 5'000'000;
   const FwRx::RunResult r = rx.run_once(from_ms(100));
-  EXPECT_EQ(r.frames, 5u);
-  EXPECT_EQ(r.accepted, 5u);
+  EXPECT_EQ(r.frames, 6u);
+  EXPECT_EQ(r.accepted, 6u);
   EXPECT_TRUE(r.link.ok());
   EXPECT_EQ(r.link.now, at_ms(5));
   RobotState st{};
   ASSERT_TRUE(link.state_box().read(st));
   EXPECT_NEAR(st.x_m, 3.0, 1e-9);
   // Frames stamped at 0 processed at 5 ms (simulated clock).
-  EXPECT_EQ(rx.frame_age().count(), 5u);
+  EXPECT_EQ(rx.frame_age().count(), 6u);
   EXPECT_NEAR(core::to_ms(rx.frame_age().percentile(50.0)), 5.0, 0.05);
   EXPECT_EQ(rx.processing_time().count(), 1u);
   // Nothing more: times out, the link ages with the simulated clock.
@@ -527,12 +617,14 @@ TEST(FwRx, ThreadReceivesWhatAnotherThreadSends) {
   // The fw_rx thread blocks in poll until the frames arrive; joined, no sleeps.
   std::thread fw_rx([&] {
     std::size_t accepted = 0;
-    for (int i = 0; i < 50 && accepted < 3; ++i) accepted += rx.run_once(from_ms(1000)).accepted;
+    for (int i = 0; i < 50 && accepted < StateFrames::kCount; ++i) {
+      accepted += rx.run_once(from_ms(1000)).accepted;
+    }
   });
   BaseFrameEncoder base;
   const StateFrames s = base.state(StatePoseXy{8.0, 0.0, true}, StatePoseZYaw{}, StateVel{},
-                                   core::MonotonicClock::now());
-  for (const CanFrame& f : {s.pose_xy, s.pose_zyaw, s.vel}) ASSERT_EQ(bus.a().send(f), TxStatus::kOk);
+                                   StateAttitude{}, core::MonotonicClock::now());
+  for (const CanFrame& f : s.all()) ASSERT_EQ(bus.a().send(f), TxStatus::kOk);
   fw_rx.join();
   RobotState st{};
   std::uint64_t version = 0;
@@ -555,10 +647,9 @@ TEST(FwRx, RunOnceAllocatesNothing) {
     g_sim_now_ns = t.time_since_epoch().count();
     (void)bus.a().send(base.heartbeat(ready_heartbeat(), t));
     (void)bus.a().send(base.estop(EStop{i == 50, i == 50, false, false}, t));
-    const StateFrames s = base.state(StatePoseXy{0.01 * i, 0, true}, StatePoseZYaw{}, StateVel{}, t);
-    (void)bus.a().send(s.pose_xy);
-    (void)bus.a().send(s.pose_zyaw);
-    (void)bus.a().send(s.vel);
+    const StateFrames s =
+        base.state(StatePoseXy{0.01 * i, 0, true}, StatePoseZYaw{}, StateVel{}, StateAttitude{}, t);
+    for (const CanFrame& f : s.all()) (void)bus.a().send(f);
     CanFrame bad = base.battery(Battery{}, t);
     bad.data[1] ^= 0xFF;
     (void)bus.a().send(bad);

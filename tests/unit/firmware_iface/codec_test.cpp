@@ -8,6 +8,7 @@
 #include <limits>
 #include <numbers>
 #include <string_view>
+#include <utility>
 
 #include "stage/fw/codec.hpp"
 #include "stage/fw/command_encoder.hpp"
@@ -136,6 +137,69 @@ TEST(CodecRoundTrip, StateVel) {
   EXPECT_NEAR(out.yaw_rate_radps, 0.001, 1e-9);
 }
 
+TEST(CodecRoundTrip, StateAttitudeWithinOneStep) {
+  for (const double roll : {-3.1416, -1.0, -0.00005, 0.0, 0.1234, 3.1416}) {
+    for (const double pitch : {-1.5708, -0.5, 0.0, 0.17453, 1.5708}) {
+      const StateAttitude out = decode_as<StateAttitude>(encode(StateAttitude{roll, pitch}, 7));
+      // +/-3.1416 lie beyond +/-pi: wrapped, either sign is the same angle.
+      EXPECT_NEAR(std::remainder(out.roll_rad - roll, 2.0 * std::numbers::pi), 0.0, 0.5e-4 + 1e-9);
+      EXPECT_NEAR(out.pitch_rad, pitch, 0.5e-4 + 1e-9);
+    }
+  }
+}
+
+TEST(CodecBoundaries, AttitudeRollWrapsPitchSaturatesNonFiniteIsZero) {
+  EncodeStats stats{};
+  // Roll wraps like yaw: 3 pi / 2 is -pi / 2, not saturated.
+  StateAttitude out = decode_as<StateAttitude>(
+      encode(StateAttitude{1.5 * std::numbers::pi, 0.0}, 0, &stats));
+  EXPECT_NEAR(out.roll_rad, -0.5 * std::numbers::pi, 1e-4);
+  EXPECT_EQ(stats.saturated, 0u);
+  // Pitch of Z-Y-X angles lies in [-pi/2, pi/2]: beyond it saturates (counted).
+  out = decode_as<StateAttitude>(encode(StateAttitude{0.0, 2.0}, 1, &stats));
+  EXPECT_NEAR(out.pitch_rad, 1.5708, 1e-9);
+  out = decode_as<StateAttitude>(encode(StateAttitude{0.0, -2.0}, 2, &stats));
+  EXPECT_NEAR(out.pitch_rad, -1.5708, 1e-9);
+  EXPECT_EQ(stats.saturated, 2u);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  out = decode_as<StateAttitude>(
+      encode(StateAttitude{nan, std::numeric_limits<double>::infinity()}, 3, &stats));
+  EXPECT_EQ(out.roll_rad, 0.0);
+  EXPECT_EQ(out.pitch_rad, 0.0);
+  EXPECT_EQ(stats.non_finite, 2u);
+}
+
+TEST(CodecRejects, AttitudeBeyondItsRange) {
+  // The 16-bit fields hold +/-3.2767 rad; a raw value beyond the signal's
+  // range is not an angle this protocol sends: kBadValue.
+  const MessageSpec& spec = message_spec(MessageKind::kBaseStateAttitude);
+  const SignalSpec* roll = find_signal(spec, "roll");
+  const SignalSpec* pitch = find_signal(spec, "pitch");
+  ASSERT_NE(roll, nullptr);
+  ASSERT_NE(pitch, nullptr);
+  for (const auto& [sig, raw] : {std::pair{roll, std::int64_t{31417}}, std::pair{roll, std::int64_t{-31417}},
+                                 std::pair{pitch, std::int64_t{15709}}, std::pair{pitch, std::int64_t{-32768}}}) {
+    CanFrame f = encode(StateAttitude{}, 4);
+    set_raw_bits(f.data, sig->start_bit, sig->length, static_cast<std::uint64_t>(raw));
+    seal_frame(f, 4);
+    EXPECT_EQ(decode(f).status, DecodeStatus::kBadValue) << sig->name << " " << raw;
+  }
+  // The limits themselves are valid.
+  CanFrame f = encode(StateAttitude{-3.1416, 1.5708}, 5);
+  EXPECT_EQ(decode(f).status, DecodeStatus::kOk);
+}
+
+TEST(CodecRoundTrip, HeartbeatCarriesTheProtocolVersion) {
+  BaseHeartbeat hb{};
+  EXPECT_EQ(hb.protocol_version, kProtocolVersion);
+  EXPECT_EQ(decode_as<BaseHeartbeat>(encode(hb, 0)).protocol_version, kProtocolVersion);
+  // A version 1 base leaves the reserved bits 0: decoded as version 0, not rejected.
+  hb.protocol_version = 0;
+  EXPECT_EQ(decode_as<BaseHeartbeat>(encode(hb, 1)).protocol_version, 0);
+  hb.protocol_version = 255;
+  EXPECT_EQ(decode_as<BaseHeartbeat>(encode(hb, 2)).protocol_version, 255);
+}
+
 TEST(CodecRoundTrip, FaultReport) {
   const FaultReport in{0xBEEF, 42, FaultSeverity::kCritical, true, 3};
   const auto out = decode_as<FaultReport>(encode(in, 4));
@@ -230,6 +294,7 @@ TEST(CodecFrames, EveryFrameIsDlc8WithCounterAndCrc) {
       case MessageKind::kBaseStatePoseXy: m = StatePoseXy{}; break;
       case MessageKind::kBaseStatePoseZYaw: m = StatePoseZYaw{}; break;
       case MessageKind::kBaseStateVel: m = StateVel{}; break;
+      case MessageKind::kBaseStateAttitude: m = StateAttitude{}; break;
       case MessageKind::kBaseFault: m = FaultReport{}; break;
       case MessageKind::kBaseBattery: m = Battery{}; break;
     }
@@ -332,13 +397,12 @@ TEST(CommandEncoder, SanitisesNonFiniteAndSaturatedCommands) {
 TEST(BaseFrameEncoder, StateFramesShareOneCounterPerSample) {
   BaseFrameEncoder enc;
   for (int i = 0; i < 20; ++i) {
-    const StateFrames s = enc.state(StatePoseXy{}, StatePoseZYaw{}, StateVel{});
-    EXPECT_EQ(frame_counter(s.pose_xy), i % 16);
-    EXPECT_EQ(frame_counter(s.pose_zyaw), i % 16);
-    EXPECT_EQ(frame_counter(s.vel), i % 16);
+    const StateFrames s = enc.state(StatePoseXy{}, StatePoseZYaw{}, StateVel{}, StateAttitude{});
+    for (const CanFrame& f : s.all()) EXPECT_EQ(frame_counter(f), i % 16);
     EXPECT_EQ(s.pose_xy.id, can_id::kBaseStatePoseXy);
     EXPECT_EQ(s.pose_zyaw.id, can_id::kBaseStatePoseZYaw);
     EXPECT_EQ(s.vel.id, can_id::kBaseStateVel);
+    EXPECT_EQ(s.attitude.id, can_id::kBaseStateAttitude);
   }
 }
 

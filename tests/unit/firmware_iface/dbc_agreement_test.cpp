@@ -198,7 +198,8 @@ std::map<MessageKind, MessageFields> all_fields() {
        {"estop_active", field<BaseHeartbeat>(&BaseHeartbeat::estop_active)},
        {"motors_powered", field<BaseHeartbeat>(&BaseHeartbeat::motors_powered)},
        {"low_battery", field<BaseHeartbeat>(&BaseHeartbeat::low_battery)},
-       {"command_timeout", field<BaseHeartbeat>(&BaseHeartbeat::command_timeout)}}};
+       {"command_timeout", field<BaseHeartbeat>(&BaseHeartbeat::command_timeout)},
+       {"protocol_version", field<BaseHeartbeat>(&BaseHeartbeat::protocol_version)}}};
   f[MessageKind::kPlannerVelocityCmd] = {
       VelocityCommand{},
       {{"vx", field<VelocityCommand>(&VelocityCommand::vx_mps)},
@@ -225,6 +226,10 @@ std::map<MessageKind, MessageFields> all_fields() {
                                     {"vy", field<StateVel>(&StateVel::vy_mps)},
                                     {"vz", field<StateVel>(&StateVel::vz_mps)},
                                     {"yaw_rate", field<StateVel>(&StateVel::yaw_rate_radps)}}};
+  Field roll = field<StateAttitude>(&StateAttitude::roll_rad);
+  roll.angle = true;  // wrapped to [-pi, pi] like yaw
+  f[MessageKind::kBaseStateAttitude] = {
+      StateAttitude{}, {{"roll", roll}, {"pitch", field<StateAttitude>(&StateAttitude::pitch_rad)}}};
   f[MessageKind::kBaseFault] = {FaultReport{},
                                 {{"code", field<FaultReport>(&FaultReport::code)},
                                  {"subsystem", field<FaultReport>(&FaultReport::subsystem)},

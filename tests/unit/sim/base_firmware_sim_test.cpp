@@ -36,6 +36,8 @@ RobotState truth_at(double x, double y, double z, double yaw) {
   s.yaw_rad = yaw;
   s.body_velocity_mps = Eigen::Vector3d(0.5, -0.25, 0.125);
   s.yaw_rate_rps = 0.2;
+  s.roll_rad = 0.05;
+  s.pitch_rad = -0.1745;
   return s;
 }
 
@@ -103,6 +105,10 @@ TEST(BaseFirmwareSimState, StateFramesDecodeBackToTheTruthThroughBaseLink) {
   EXPECT_NEAR(s.y_m, -6.789, 1e-3);
   EXPECT_NEAR(s.z_m, 0.25, 1e-3);
   EXPECT_NEAR(s.yaw_rad, 1.5, 1e-4);
+  EXPECT_NEAR(s.roll_rad, 0.05, 1e-4);    // attitude frame (protocol version 2)
+  EXPECT_NEAR(s.pitch_rad, -0.1745, 1e-4);
+  EXPECT_EQ(st.base_protocol_version, fw::kProtocolVersion);
+  EXPECT_FALSE(st.protocol_mismatch);
   EXPECT_NEAR(s.vx_mps, 0.5, 2e-3);
   EXPECT_NEAR(s.vy_mps, -0.25, 2e-3);
   EXPECT_EQ(s.vz_mps, 0.0);  // legged: no vertical velocity
@@ -137,6 +143,7 @@ TEST(BaseFirmwareSimState, SendsEachMessageAtTheProtocolRate) {
   EXPECT_NEAR(count[fw::can_id::kBaseStatePoseXy], 50, 1);
   EXPECT_EQ(count[fw::can_id::kBaseStatePoseZYaw], count[fw::can_id::kBaseStatePoseXy]);
   EXPECT_EQ(count[fw::can_id::kBaseStateVel], count[fw::can_id::kBaseStatePoseXy]);
+  EXPECT_EQ(count[fw::can_id::kBaseStateAttitude], count[fw::can_id::kBaseStatePoseXy]);
   EXPECT_NEAR(count[fw::can_id::kBaseHeartbeat], 10, 1);
   EXPECT_NEAR(count[fw::can_id::kBaseEStop], 20, 1);
   EXPECT_NEAR(count[fw::can_id::kBaseBattery], 1, 1);
@@ -151,13 +158,12 @@ TEST(BaseFirmwareSimState, StateSampleFramesShareOneCounterThatAdvancesPerSample
     const std::size_t n = base.poll(at_ms(20 * k), truth_at(0, 0, 0, 0), out);
     std::vector<std::uint8_t> counters;
     for (std::size_t i = 0; i < n; ++i) {
-      if (out[i].id >= fw::can_id::kBaseStatePoseXy && out[i].id <= fw::can_id::kBaseStateVel) {
+      if (out[i].id >= fw::can_id::kBaseStatePoseXy && out[i].id <= fw::can_id::kBaseStateAttitude) {
         counters.push_back(fw::frame_counter(out[i]));
       }
     }
-    ASSERT_EQ(counters.size(), 3U);
-    EXPECT_EQ(counters[0], counters[1]);
-    EXPECT_EQ(counters[1], counters[2]);
+    ASSERT_EQ(counters.size(), fw::StateFrames::kCount);
+    for (const std::uint8_t c : counters) EXPECT_EQ(c, counters[0]);
     if (previous >= 0) {
       EXPECT_EQ(counters[0], (previous + 1) % 16);
     }
@@ -169,10 +175,10 @@ TEST(BaseFirmwareSimState, TooSmallBufferDropsWholeFramesAndCountsThem) {
   BaseFirmwareSim base({}, Time{});
   std::array<fw::CanFrame, 2> out{};
   const std::size_t n = base.poll(at_ms(0), truth_at(0, 0, 0, 0), out);
-  EXPECT_EQ(n, 2U);  // e-stop, heartbeat; the state triple does not fit
+  EXPECT_EQ(n, 2U);  // e-stop, heartbeat; the four state frames do not fit
   EXPECT_EQ(out[0].id, fw::can_id::kBaseEStop);
   EXPECT_EQ(out[1].id, fw::can_id::kBaseHeartbeat);
-  EXPECT_GE(base.counters().frames_dropped_no_space, 3U);
+  EXPECT_GE(base.counters().frames_dropped_no_space, fw::StateFrames::kCount);
 }
 
 TEST(BaseFirmwareSimState, NonFiniteTruthIsReportedAsInvalidPose) {

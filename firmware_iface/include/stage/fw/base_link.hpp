@@ -1,6 +1,7 @@
 // Link supervision of the robot base (docs/firmware_protocol.md sections 4-5):
 // validates every received frame (type, ID, DLC, CRC, rolling counter),
-// assembles the three STATE_* frames of a sample into one RobotState, tracks
+// assembles the four STATE_* frames of a sample into one RobotState, checks
+// the base's protocol version (section 4.1), tracks
 // heartbeat / state / e-stop freshness with the time passed in, latches the
 // e-stop until an explicit reset, and publishes RobotState and LinkStatus
 // through lock-free latest-value boxes for the planner and the controller.
@@ -65,6 +66,11 @@ struct LinkCounters {
   std::uint64_t states_published = 0;
   std::uint64_t states_incomplete = 0;     ///< partial samples replaced by a newer sample
   std::uint64_t states_window_exceeded = 0;///< complete samples spread over more than the window
+  /// Incomplete samples that held every part but BASE_STATE_ATTITUDE: what a
+  /// version 1 base sends (section 4.1). Also counted in states_incomplete.
+  std::uint64_t states_missing_attitude = 0;
+  /// Heartbeats whose protocol_version is not kProtocolVersion (section 4.1).
+  std::uint64_t heartbeats_wrong_version = 0;
   std::uint64_t link_lost = 0;
   std::uint64_t estop_latched = 0;         ///< latch events
   std::uint64_t estop_resets_accepted = 0;
@@ -131,18 +137,20 @@ class BaseLink {
     core::Time last_time{};
   };
   struct PartialState {
-    std::uint8_t parts = 0;  ///< bit 0 xy, bit 1 z/yaw, bit 2 vel
+    std::uint8_t parts = 0;  ///< bit 0 xy, bit 1 z/yaw, bit 2 vel, bit 3 attitude
     std::uint8_t sequence = 0;
     core::Time first{};
     core::Time last{};
     StatePoseXy xy{};
     StatePoseZYaw zyaw{};
     StateVel vel{};
+    StateAttitude attitude{};
   };
 
   FrameVerdict check_counter(MessageKind kind, std::uint8_t counter, core::Time t) noexcept;
   void apply(const Decoded& d, core::Time t) noexcept;
   void add_state_part(const Decoded& d, core::Time t) noexcept;
+  void drop_incomplete_state() noexcept;
   void latch_estop() noexcept;
   bool estop_fresh(core::Time now) const noexcept;
 

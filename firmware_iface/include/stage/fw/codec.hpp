@@ -97,8 +97,8 @@ std::uint8_t frame_counter(const CanFrame& frame) noexcept;
 // ---------------------------------------------------------------- messages
 /// Decoded payload; the alternative index equals the MessageKind value.
 using Message = std::variant<EStop, BaseHeartbeat, VelocityCommand, ModeRequestMsg,
-                             PlannerHeartbeat, StatePoseXy, StatePoseZYaw, StateVel, FaultReport,
-                             Battery>;
+                             PlannerHeartbeat, StatePoseXy, StatePoseZYaw, StateVel,
+                             StateAttitude, FaultReport, Battery>;
 
 /// Encodes a message into a sealed frame (ID, DLC 8, signals, counter, CRC).
 /// Values are saturated to the signal ranges (see set_physical).
@@ -110,6 +110,8 @@ CanFrame encode(const PlannerHeartbeat& msg, std::uint8_t counter, EncodeStats* 
 CanFrame encode(const StatePoseXy& msg, std::uint8_t counter, EncodeStats* stats = nullptr) noexcept;
 CanFrame encode(const StatePoseZYaw& msg, std::uint8_t counter, EncodeStats* stats = nullptr) noexcept;
 CanFrame encode(const StateVel& msg, std::uint8_t counter, EncodeStats* stats = nullptr) noexcept;
+/// Roll is wrapped to [-pi, pi]; pitch beyond +/-pi/2 saturates (counted).
+CanFrame encode(const StateAttitude& msg, std::uint8_t counter, EncodeStats* stats = nullptr) noexcept;
 CanFrame encode(const FaultReport& msg, std::uint8_t counter, EncodeStats* stats = nullptr) noexcept;
 CanFrame encode(const Battery& msg, std::uint8_t counter, EncodeStats* stats = nullptr) noexcept;
 /// Encodes whichever alternative `msg` holds.
@@ -121,7 +123,8 @@ enum class DecodeStatus : std::uint8_t {
   kUnknownId,
   kBadDlc,
   kBadCrc,
-  kBadValue,      ///< an enumeration signal holds an undefined value
+  kBadValue,      ///< an enumeration signal holds an undefined value, or an
+                  ///< angle lies outside its range (BASE_STATE_ATTITUDE)
 };
 std::string_view to_string(DecodeStatus status) noexcept;
 

@@ -2,12 +2,13 @@
 // 3-4): CommandEncoder is the planner side (velocity command, mode request,
 // planner heartbeat); BaseFrameEncoder is the base side (used by the base
 // firmware simulator and by tests). Each message ID has its own 4-bit counter
-// that advances by one per frame; the three STATE_* frames of one sample share
+// that advances by one per frame; the four STATE_* frames of one sample share
 // one counter value. All methods are real-time safe (noexcept, no allocation);
 // one instance belongs to one thread.
 #pragma once
 
 #include <array>
+#include <cstddef>
 #include <cstdint>
 
 #include "stage/fw/can_frame.hpp"
@@ -45,11 +46,17 @@ class CommandEncoder {
   EncoderCounters counters_{};
 };
 
-/// The three frames of one state sample, in send order.
+/// The four frames of one state sample (section 4), in send order.
 struct StateFrames {
+  static constexpr std::size_t kCount = 4;
   CanFrame pose_xy;
   CanFrame pose_zyaw;
   CanFrame vel;
+  CanFrame attitude;  ///< BASE_STATE_ATTITUDE (protocol version 2)
+  /// All four, in send order.
+  [[nodiscard]] std::array<CanFrame, kCount> all() const noexcept {
+    return {pose_xy, pose_zyaw, vel, attitude};
+  }
 };
 
 /// Base -> planner frames (simulator, tests). Called from one thread.
@@ -57,9 +64,9 @@ class BaseFrameEncoder {
  public:
   CanFrame estop(const EStop& msg, core::Time now = {}) noexcept;
   CanFrame heartbeat(const BaseHeartbeat& msg, core::Time now = {}) noexcept;
-  /// One state sample: three frames sharing the next state counter.
+  /// One state sample: four frames sharing the next state counter.
   StateFrames state(const StatePoseXy& xy, const StatePoseZYaw& zyaw, const StateVel& vel,
-                    core::Time now = {}) noexcept;
+                    const StateAttitude& attitude, core::Time now = {}) noexcept;
   CanFrame fault(const FaultReport& msg, core::Time now = {}) noexcept;
   CanFrame battery(const Battery& msg, core::Time now = {}) noexcept;
 

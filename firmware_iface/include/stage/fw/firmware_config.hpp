@@ -44,7 +44,7 @@ struct FirmwareConfig {
   core::Duration heartbeat_timeout = core::from_ms(300);  ///< BASE_HEARTBEAT -> link lost
   core::Duration state_timeout = core::from_ms(100);      ///< complete RobotState -> stale
   core::Duration estop_timeout = core::from_ms(200);      ///< BASE_ESTOP -> not fresh
-  /// Max spread of the receive times of the three STATE_* frames of one sample.
+  /// Max spread of the receive times of the four STATE_* frames of one sample.
   core::Duration state_assembly_window = core::from_ms(10);
   /// Largest accepted forward jump of a rolling counter (1 = no frame may be
   /// lost); jumps of 8..15 are "stale" (older or repeated out of order).

@@ -3,6 +3,9 @@
 // in SI units; the fixed-point wire format lives in codec.hpp. Also the two
 // aggregate types the fw_rx thread publishes: RobotState (assembled from the
 // STATE_* frames, section 4) and LinkStatus (link supervision, section 5).
+// Frames and angles (section 3, "Frames and angles"): body frame x forward,
+// y left, z up; attitude as Z-Y-X Euler angles (yaw, then pitch, then roll),
+// as ROS REP 103.
 // Everything here is real-time safe (no allocation, no exceptions).
 #pragma once
 
@@ -15,6 +18,11 @@
 
 namespace stage::fw {
 
+/// Protocol version the planner speaks (docs/firmware_protocol.md section 4.1),
+/// sent by the base in BASE_HEARTBEAT.protocol_version. 2 added
+/// BASE_STATE_ATTITUDE; a version 1 base leaves those bits 0 (reserved).
+inline constexpr std::uint8_t kProtocolVersion = 2;
+
 // ---------------------------------------------------------------- frame IDs
 /// 11-bit CAN identifiers; a lower ID wins arbitration (section 2).
 namespace can_id {
@@ -26,6 +34,7 @@ inline constexpr std::uint32_t kPlannerHeartbeat = 0x0A0;   ///< planner -> base
 inline constexpr std::uint32_t kBaseStatePoseXy = 0x100;    ///< base -> planner, 50 Hz
 inline constexpr std::uint32_t kBaseStatePoseZYaw = 0x101;  ///< base -> planner, 50 Hz
 inline constexpr std::uint32_t kBaseStateVel = 0x102;       ///< base -> planner, 50 Hz
+inline constexpr std::uint32_t kBaseStateAttitude = 0x103;  ///< base -> planner, 50 Hz (version 2)
 inline constexpr std::uint32_t kBaseFault = 0x200;          ///< base -> planner, on change + 1 Hz
 inline constexpr std::uint32_t kBaseBattery = 0x300;        ///< base -> planner, 1 Hz
 }  // namespace can_id
@@ -40,10 +49,11 @@ enum class MessageKind : std::uint8_t {
   kBaseStatePoseXy,
   kBaseStatePoseZYaw,
   kBaseStateVel,
+  kBaseStateAttitude,
   kBaseFault,
   kBaseBattery,
 };
-inline constexpr std::size_t kMessageKindCount = 10;
+inline constexpr std::size_t kMessageKindCount = 11;
 
 // ---------------------------------------------------------------- enums
 /// Mode the base reports in BASE_HEARTBEAT.mode (4 bits).
@@ -122,6 +132,9 @@ struct BaseHeartbeat {
   bool motors_powered = false;
   bool low_battery = false;
   bool command_timeout = false;  ///< base sees no fresh PLANNER_VELOCITY_CMD
+  /// Protocol version the base speaks (section 4.1): kProtocolVersion, or 0
+  /// from a version 1 base (the bits were reserved, sent as 0).
+  std::uint8_t protocol_version = kProtocolVersion;
 };
 
 /// BASE_STATE_POSE_XY: position in the odometry frame.
@@ -146,6 +159,15 @@ struct StateVel {
   double yaw_rate_radps = 0.0;  ///< [rad/s]
 };
 
+/// BASE_STATE_ATTITUDE (version 2): roll and pitch of the body frame, Z-Y-X
+/// Euler angles (R = Rz(yaw) * Ry(pitch) * Rx(roll)), yaw in
+/// BASE_STATE_POSE_ZYAW. Wire: 16-bit signed, 1e-4 rad; roll wrapped to
+/// [-pi, pi], pitch saturated to [-pi/2, pi/2].
+struct StateAttitude {
+  double roll_rad = 0.0;   ///< [rad] about body x (forward), positive: left side up
+  double pitch_rad = 0.0;  ///< [rad] about body y (left), positive: nose down
+};
+
 /// BASE_FAULT: the most severe active fault and how many are active.
 struct FaultReport {
   std::uint16_t code = 0;       ///< base-specific fault code, 0 = none
@@ -164,9 +186,10 @@ struct Battery {
 };
 
 // ---------------------------------------------------------------- published aggregates
-/// One consistent robot state: the three STATE_* frames of one base sample
+/// One consistent robot state: the four STATE_* frames of one base sample
 /// (same rolling counter, section 4). Published by BaseLink, read by planner
-/// and controller.
+/// and controller. Orientation: Z-Y-X Euler angles, R = Rz(yaw) Ry(pitch)
+/// Rx(roll), body frame x forward, y left, z up (ROS REP 103).
 struct RobotState {
   core::Time stamp{};           ///< receive time of the sample's last frame
   std::uint8_t sequence = 0;    ///< the sample's rolling counter (0..15)
@@ -176,6 +199,8 @@ struct RobotState {
   double y_m = 0.0;             ///< [m]
   double z_m = 0.0;             ///< [m]
   double yaw_rad = 0.0;         ///< [rad]
+  double roll_rad = 0.0;        ///< [rad] about body x
+  double pitch_rad = 0.0;       ///< [rad] about body y
   double vx_mps = 0.0;          ///< [m/s] body frame
   double vy_mps = 0.0;          ///< [m/s]
   double vz_mps = 0.0;          ///< [m/s]
@@ -204,6 +229,10 @@ struct LinkStatus {
   bool motors_powered = false;         ///< BASE_HEARTBEAT.motors_powered
   bool low_battery = false;            ///< BASE_HEARTBEAT.low_battery
   bool base_command_timeout = false;   ///< BASE_HEARTBEAT.command_timeout: base misses our commands
+  /// BASE_HEARTBEAT.protocol_version of the latest heartbeat (0: a version 1
+  /// base); protocol_mismatch when it is not kProtocolVersion (section 4.1).
+  std::uint8_t base_protocol_version = 0;
+  bool protocol_mismatch = false;
 
   /// True when the controller may command motion.
   [[nodiscard]] constexpr bool ok() const noexcept {

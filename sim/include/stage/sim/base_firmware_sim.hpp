@@ -7,7 +7,7 @@
 // valid command, controlled stop 300 ms after the last planner heartbeat),
 // a mode machine per base kind, the e-stop chain and a fault list, and
 // produces the base's frames at the protocol's rates (BASE_ESTOP 20 Hz + on
-// change, BASE_HEARTBEAT 10 Hz, the STATE_* triple at 50 Hz with one counter
+// change, BASE_HEARTBEAT 10 Hz, the four STATE_* frames at 50 Hz with one counter
 // per sample (section 4), BASE_FAULT on change + 1 Hz while a fault is
 // active, BASE_BATTERY 1 Hz) with the state taken from the simulator's ground
 // truth plus optional odometry drift. Scenario events (e-stops, faults,
@@ -100,7 +100,7 @@ struct BaseFirmwareSimOptions {
   fw::BaseKind kind = fw::BaseKind::kLegged;  ///< legged or aerial (config: base_kind)
   BaseInitialMode initial_mode = BaseInitialMode::kAutonomous;
 
-  core::Duration state_period = core::from_ms(20);       ///< STATE_* triple, 50 Hz
+  core::Duration state_period = core::from_ms(20);       ///< the four STATE_* frames, 50 Hz
   core::Duration heartbeat_period = core::from_ms(100);  ///< BASE_HEARTBEAT, 10 Hz
   core::Duration estop_period = core::from_ms(50);       ///< BASE_ESTOP, 20 Hz (+ on change)
   core::Duration fault_period = core::from_ms(1000);     ///< BASE_FAULT while active (+ on change)
@@ -214,8 +214,9 @@ struct DriftState {
 
 class BaseFirmwareSim {
  public:
-  /// Most frames one poll() writes (e-stop, heartbeat, 3 state, fault, battery).
-  static constexpr std::size_t kMaxFramesPerPoll = 7;
+  /// Most frames one poll() writes (e-stop, heartbeat, the 4 state frames,
+  /// fault, battery).
+  static constexpr std::size_t kMaxFramesPerPoll = 4 + fw::StateFrames::kCount;
   /// Active faults held at once (scheduled, injected, planner-link).
   static constexpr std::size_t kMaxActiveFaults = 16;
 
@@ -311,7 +312,8 @@ class BaseFirmwareSim {
   /// Applies tx_drop/tx_corrupt_probability to out[0, n); returns the new n.
   std::size_t apply_link_errors(std::span<fw::CanFrame> out, std::size_t n) noexcept;
   void state_sample(core::Time now, const RobotState& truth, fw::StatePoseXy& xy,
-                    fw::StatePoseZYaw& zyaw, fw::StateVel& vel) noexcept;
+                    fw::StatePoseZYaw& zyaw, fw::StateVel& vel,
+                    fw::StateAttitude& attitude) noexcept;
 
   BaseFirmwareSimOptions options_;
   core::Time start_{};

@@ -39,11 +39,14 @@ struct CollisionRecord {
   CollisionKind kind = CollisionKind::kBody;
 };
 
-/// Robot state: position of the base (legged: on the floor), yaw, velocity
-/// in the body (yaw) frame.
+/// Robot state: position of the base (legged: on the floor), attitude as
+/// Z-Y-X Euler angles (R = Rz(yaw) Ry(pitch) Rx(roll); body x forward, y
+/// left, z up, as ROS REP 103), velocity in the heading (yaw) frame.
 struct RobotState {
   Eigen::Vector3d position_m = Eigen::Vector3d::Zero();
   double yaw_rad = 0.0;
+  double roll_rad = 0.0;   ///< about body x; positive: left side up
+  double pitch_rad = 0.0;  ///< about body y; positive: nose down
   Eigen::Vector3d body_velocity_mps = Eigen::Vector3d::Zero();  ///< x forward, y left, z up
   double yaw_rate_rps = 0.0;
 };

@@ -21,7 +21,11 @@
 
 namespace stage::app {
 
-/// The base's pose (position, yaw about z) of a firmware state.
+/// The base's full 6-DoF pose of a firmware state: position and the rotation
+/// R = Rz(yaw) * Ry(pitch) * Rx(roll) (Z-Y-X Euler angles; body frame x
+/// forward, y left, z up, as ROS REP 103; docs/firmware_protocol.md section 3,
+/// "Frames and angles"). The controller's control::RobotState stays planar
+/// (LinkInputs::read keeps the yaw only): the NMPC steers in the plane.
 Eigen::Isometry3d base_pose(const fw::RobotState& s) noexcept;
 
 /// Copies the scan's points into `out`; returns how many (points beyond
