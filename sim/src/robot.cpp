@@ -1,6 +1,7 @@
 // Legged and aerial robot models (robot.hpp; docs/simulator.md "Robot models").
 #include "stage/sim/robot.hpp"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -33,6 +34,8 @@ void read_config(core::config::Node& node, LeggedOptions& out) {
   node.get("max_drop_m", out.max_drop_m, {0.0, 5.0});
   node.get("max_dt_s", out.max_dt_s, {0.001, 1.0});
   node.get("collision_capacity", out.collision_capacity, {1, 1'000'000});
+  node.get("footprint_half_m", out.footprint_half_m, {0.01, 3.0});
+  node.get("attitude_tau_s", out.attitude_tau_s, {0.0, 10.0});
 }
 
 void read_config(core::config::Node& node, AerialOptions& out) {
@@ -42,6 +45,8 @@ void read_config(core::config::Node& node, AerialOptions& out) {
   node.get("radius_m", out.radius_m, {0.05, 3.0});
   node.get("max_dt_s", out.max_dt_s, {0.001, 1.0});
   node.get("collision_capacity", out.collision_capacity, {1, 1'000'000});
+  node.get("tilt_tau_s", out.tilt_tau_s, {0.0, 10.0});
+  node.get("max_tilt_rad", out.max_tilt_rad, {0.0, 1.5});
 }
 
 RobotBase::RobotBase(const RobotState& initial, core::Time start, std::size_t capacity)
@@ -52,7 +57,9 @@ RobotBase::RobotBase(const RobotState& initial, core::Time start, std::size_t ca
 Pose RobotBase::pose() const noexcept {
   Pose p;
   p.position_m = state_.position_m;
-  p.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(state_.yaw_rad, Eigen::Vector3d::UnitZ()));
+  p.orientation = Eigen::AngleAxisd(state_.yaw_rad, Eigen::Vector3d::UnitZ()) *
+                  Eigen::AngleAxisd(state_.pitch_rad, Eigen::Vector3d::UnitY()) *
+                  Eigen::AngleAxisd(state_.roll_rad, Eigen::Vector3d::UnitX());
   return p;
 }
 
@@ -109,14 +116,57 @@ LeggedRobot::LeggedRobot(const LeggedOptions& options, const RobotState& start, 
   check_positive(options.radius_m, "radius_m");
   check_positive(options.body_height_m, "body_height_m");
   check_positive(options.max_dt_s, "max_dt_s");
-  if (options.step_height_m < 0.0 || options.max_drop_m < 0.0) {
-    throw std::invalid_argument("robot: step_height_m and max_drop_m must be >= 0");
+  check_positive(options.footprint_half_m, "footprint_half_m");
+  if (options.step_height_m < 0.0 || options.max_drop_m < 0.0 || !(options.attitude_tau_s >= 0.0)) {
+    throw std::invalid_argument("robot: step_height_m, max_drop_m and attitude_tau_s must be >= 0");
   }
   const Eigen::Vector3d& p = start.position_m;
   if (const auto g = world.ground_height(p.x(), p.y(), p.z() + options.step_height_m,
                                          options.step_height_m + 2.0)) {
     state_.position_m.z() = *g;
   }
+  attitude_from_floor(world, 0.0);
+}
+
+void LeggedRobot::attitude_from_floor(const World& world, double dt) noexcept {
+  // Least-squares plane z = c + a u + b v over a 7 x 7 grid of floor heights
+  // under the footprint (u forward, v left along the heading). Samples with
+  // no floor, or farther than one step from the floor under the base (a wall,
+  // a drop), are left out. On that plane (Z-Y-X angles): the body x axis
+  // (cos p, 0, -sin p) gives pitch = -atan(a), the body y axis
+  // (sin p sin r, cos r, cos p sin r) gives roll = atan(b cos p).
+  constexpr int kHalf = 3;
+  const double h = options_.footprint_half_m;
+  const double step = options_.step_height_m;
+  const double c = std::cos(state_.yaw_rad);
+  const double s = std::sin(state_.yaw_rad);
+  const Eigen::Vector3d& p = state_.position_m;
+  Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d atz = Eigen::Vector3d::Zero();
+  for (int i = -kHalf; i <= kHalf; ++i) {
+    for (int j = -kHalf; j <= kHalf; ++j) {
+      const double u = h * i / kHalf;
+      const double v = h * j / kHalf;
+      const auto g = world.ground_height(p.x() + c * u - s * v, p.y() + s * u + c * v,
+                                         p.z() + step + 1e-6, 2.0 * step + 1e-6);
+      if (!g || std::abs(*g - p.z()) > step + 1e-6) continue;
+      const Eigen::Vector3d row(1.0, u, v);
+      ata += row * row.transpose();
+      atz += row * (*g - p.z());
+    }
+  }
+  double pitch = 0.0;
+  double roll = 0.0;
+  // Too few samples across the footprint (e.g. on a narrow ledge): level.
+  if (std::abs(ata.determinant()) >= 1e-9 * std::pow(h, 4)) {
+    const Eigen::Vector3d cab = ata.ldlt().solve(atz);
+    pitch = -std::atan(cab[1]);
+    roll = std::atan(cab[2] * std::cos(pitch));
+  }
+  const double tau = options_.attitude_tau_s;
+  const double alpha = dt > 0.0 && tau > 0.0 ? 1.0 - std::exp(-dt / tau) : 1.0;
+  state_.pitch_rad += alpha * (pitch - state_.pitch_rad);
+  state_.roll_rad += alpha * (roll - state_.roll_rad);
 }
 
 MoveStatus LeggedRobot::update(core::Time now, const VelocityCommand& command,
@@ -161,9 +211,11 @@ MoveStatus LeggedRobot::update(core::Time now, const VelocityCommand& command,
   if (blocked) {
     state_.body_velocity_mps.setZero();
     record(now, kind);
+    attitude_from_floor(world, dt);  // the footprint may have turned
     return MoveStatus::kBlocked;
   }
   state_.position_m = Eigen::Vector3d(x, y, *g);
+  attitude_from_floor(world, dt);
   moved();
   return ok ? MoveStatus::kOk : MoveStatus::kBadCommand;
 }
@@ -175,6 +227,30 @@ AerialRobot::AerialRobot(const AerialOptions& options, const RobotState& start, 
   check_positive(options.max_yaw_accel_rps2, "max_yaw_accel_rps2");
   check_positive(options.radius_m, "radius_m");
   check_positive(options.max_dt_s, "max_dt_s");
+  if (!(options.tilt_tau_s >= 0.0) || !(options.max_tilt_rad >= 0.0)) {
+    throw std::invalid_argument("robot: tilt_tau_s and max_tilt_rad must be >= 0");
+  }
+  prev_velocity_ = start.body_velocity_mps.head<2>();
+}
+
+void AerialRobot::tilt(double dt) noexcept {
+  // Acceleration in the heading frame (d/dt of the body velocity plus the
+  // turn of the frame); a quadrotor tilts its thrust into it: forward
+  // acceleration pitches the nose down (positive pitch), leftward
+  // acceleration rolls the left side down (negative roll).
+  constexpr double kGravityMps2 = 9.80665;
+  const Eigen::Vector3d& v = state_.body_velocity_mps;
+  const double w = state_.yaw_rate_rps;
+  const double ax = (v.x() - prev_velocity_.x()) / dt - w * v.y();
+  const double ay = (v.y() - prev_velocity_.y()) / dt + w * v.x();
+  prev_velocity_ = v.head<2>();
+  const double lim = options_.max_tilt_rad;
+  const double pitch = std::clamp(std::atan(ax / kGravityMps2), -lim, lim);
+  const double roll = std::clamp(-std::atan(ay / kGravityMps2), -lim, lim);
+  const double tau = options_.tilt_tau_s;
+  const double alpha = tau > 0.0 ? 1.0 - std::exp(-dt / tau) : 1.0;
+  state_.pitch_rad += alpha * (pitch - state_.pitch_rad);
+  state_.roll_rad += alpha * (roll - state_.roll_rad);
 }
 
 MoveStatus AerialRobot::update(core::Time now, const VelocityCommand& command,
@@ -184,6 +260,7 @@ MoveStatus AerialRobot::update(core::Time now, const VelocityCommand& command,
   const double dt = advance_time(now, options_.max_dt_s);
   if (dt <= 0.0) return ok ? MoveStatus::kOk : MoveStatus::kBadCommand;
   respond(cmd, dt, options_.tau_s, options_.max_accel_mps2, options_.max_yaw_accel_rps2);
+  tilt(dt);
   const double yaw_mid = state_.yaw_rad + 0.5 * state_.yaw_rate_rps * dt;
   const double c = std::cos(yaw_mid);
   const double s = std::sin(yaw_mid);
@@ -193,6 +270,7 @@ MoveStatus AerialRobot::update(core::Time now, const VelocityCommand& command,
   state_.yaw_rad = std::remainder(state_.yaw_rad + state_.yaw_rate_rps * dt, 2.0 * std::numbers::pi);
   if (world.sphere_collides(next, options_.radius_m)) {
     state_.body_velocity_mps.setZero();
+    prev_velocity_.setZero();  // the impact itself is not tilted into
     record(now, CollisionKind::kBody);
     return MoveStatus::kBlocked;
   }

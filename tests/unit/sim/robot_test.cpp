@@ -2,6 +2,7 @@
 // limit, and collision detection and recording.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -120,6 +121,130 @@ TEST(LeggedRobot, NanCommandIsReplacedByZeroAndCounted) {
   EXPECT_EQ(robot.bad_commands(), 1U);
   EXPECT_TRUE(robot.state().position_m.allFinite());
   EXPECT_EQ(robot.state().body_velocity_mps.x(), 0.0);
+}
+
+// A ramp rising along +x at `deg` from x = 0 (flat floor at z = 0 before
+// it), 0.05 m voxels, a 0.3 m thick slab under the surface.
+World ramp_world(double deg) {
+  constexpr double kRes = 0.05;
+  World w(kRes);
+  const double slope = std::tan(deg * std::numbers::pi / 180.0);
+  for (int ix = -40; ix < 120; ++ix) {
+    const double cx = (ix + 0.5) * kRes;
+    const double top = std::max(0.0, cx * slope);
+    w.set_box(Box{Eigen::Vector3d(cx - 0.01, -2.0, top - 0.3), Eigen::Vector3d(cx + 0.01, 2.0, top)},
+              true);
+  }
+  return w;
+}
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+TEST(LeggedRobot, IsLevelOnAFlatFloor) {
+  const World w = flat_floor();
+  LeggedRobot robot(LeggedOptions{}, RobotState{}, Time{}, w);
+  for (int i = 1; i <= 50; ++i) robot.update(at_ms(10.0 * i), VelocityCommand{0.5, 0.2, 0, 0.3}, w);
+  EXPECT_NEAR(robot.state().roll_rad, 0.0, 1e-9);
+  EXPECT_NEAR(robot.state().pitch_rad, 0.0, 1e-9);
+}
+
+TEST(LeggedRobot, PitchesTenDegreesNoseUpWalkingUpATenDegreeRamp) {
+  const World w = ramp_world(10.0);
+  LeggedOptions o;
+  o.radius_m = 0.05;  // the body cylinder must not touch the ramp ahead
+  RobotState start;
+  start.position_m = Eigen::Vector3d(-1.0, 0.0, 0.0);
+  LeggedRobot robot(o, start, Time{}, w);
+  EXPECT_NEAR(robot.state().pitch_rad, 0.0, 1e-9);
+  double sum = 0.0;
+  int n = 0;
+  for (int i = 1; i <= 800; ++i) {
+    ASSERT_EQ(robot.update(at_ms(10.0 * i), VelocityCommand{0.5, 0, 0, 0}, w), MoveStatus::kOk) << i;
+    const RobotState& s = robot.state();
+    if (s.position_m.x() > 0.5 && s.position_m.x() < 4.5) {
+      // Positive pitch is nose down (REP 103): up the ramp is negative.
+      // Within 1.5 degrees: the 5 cm voxel steps of the ramp, averaged by
+      // the attitude lag.
+      EXPECT_NEAR(s.pitch_rad, -10.0 * kDeg, 1.5 * kDeg) << s.position_m.x();
+      EXPECT_NEAR(s.roll_rad, 0.0, 0.5 * kDeg);
+      sum += s.pitch_rad;
+      ++n;
+    }
+  }
+  ASSERT_GT(n, 100);
+  EXPECT_NEAR(sum / n, -10.0 * kDeg, 0.5 * kDeg);
+  // The base pose for the sensors carries the pitch: its x axis points up the ramp.
+  const Eigen::Vector3d fwd = robot.pose().orientation * Eigen::Vector3d::UnitX();
+  EXPECT_NEAR(std::asin(fwd.z()), -robot.state().pitch_rad, 1e-9);
+  EXPECT_GT(fwd.z(), 0.1);
+}
+
+TEST(LeggedRobot, RollsOnASideSlopeAndPitchesNoseDownFacingDownhill) {
+  const World w = ramp_world(10.0);
+  LeggedOptions o;
+  o.radius_m = 0.05;
+  RobotState start;
+  start.position_m = Eigen::Vector3d(2.5, 0.0, 1.0);
+  start.yaw_rad = 0.5 * std::numbers::pi;  // facing +y: the ramp rises to the right
+  const LeggedRobot across(o, start, Time{}, w);
+  // Standing still: one fit, no averaging; the voxel steps allow 2.5 degrees.
+  EXPECT_NEAR(across.state().roll_rad, -10.0 * kDeg, 2.5 * kDeg);  // left side down
+  EXPECT_NEAR(across.state().pitch_rad, 0.0, 0.5 * kDeg);
+  start.yaw_rad = std::numbers::pi;  // facing down the ramp
+  const LeggedRobot down(o, start, Time{}, w);
+  EXPECT_NEAR(down.state().pitch_rad, 10.0 * kDeg, 2.5 * kDeg);
+  EXPECT_NEAR(down.state().roll_rad, 0.0, 0.5 * kDeg);
+}
+
+TEST(LeggedRobot, TiltsOnAStepEdgeAndLevelsOnTop) {
+  World w = flat_floor();
+  w.set_box(Box{Eigen::Vector3d(1.0, -10, 0.0), Eigen::Vector3d(10, 10, 0.2)}, true);  // +0.2 m
+  LeggedOptions o;
+  o.radius_m = 0.05;
+  o.step_height_m = 0.25;
+  LeggedRobot robot(o, RobotState{}, Time{}, w);
+  double min_pitch = 0.0;
+  for (int i = 1; i <= 400; ++i) {
+    robot.update(at_ms(10.0 * i), VelocityCommand{0.5, 0, 0, 0}, w);
+    min_pitch = std::min(min_pitch, robot.state().pitch_rad);
+  }
+  EXPECT_GT(robot.state().position_m.x(), 1.5);
+  EXPECT_LT(min_pitch, -5.0 * kDeg);  // nose up while the front feet are on the step
+  EXPECT_NEAR(robot.state().pitch_rad, 0.0, 0.1 * kDeg);  // level again on top
+}
+
+TEST(AerialRobot, PitchesNoseDownAcceleratingForwardAndLevelsAtCruise) {
+  const World w(0.2);  // empty: all free
+  AerialRobot robot(AerialOptions{}, RobotState{}, Time{});
+  double max_pitch = 0.0;
+  for (int i = 1; i <= 50; ++i) {  // 0.5 s of acceleration towards 2 m/s
+    robot.update(at_ms(10.0 * i), VelocityCommand{2.0, 0, 0, 0}, w);
+    max_pitch = std::max(max_pitch, robot.state().pitch_rad);
+  }
+  // tau 0.3 s, limit 4 m/s^2: a ~ 4 m/s^2 at first, pitch up to atan(4 / g) ~ 22 deg.
+  EXPECT_GT(max_pitch, 8.0 * kDeg);
+  EXPECT_LT(max_pitch, std::atan(4.0 / 9.80665) + 1e-6);
+  EXPECT_GT(robot.state().pitch_rad, 0.0);  // positive pitch: nose down (REP 103)
+  EXPECT_NEAR(robot.state().roll_rad, 0.0, 1e-9);
+  const Eigen::Vector3d fwd = robot.pose().orientation * Eigen::Vector3d::UnitX();
+  EXPECT_LT(fwd.z(), 0.0);
+  for (int i = 51; i <= 600; ++i) robot.update(at_ms(10.0 * i), VelocityCommand{2.0, 0, 0, 0}, w);
+  EXPECT_NEAR(robot.state().pitch_rad, 0.0, 0.2 * kDeg);  // cruising: level
+  // Braking pitches the nose up.
+  for (int i = 601; i <= 630; ++i) robot.update(at_ms(10.0 * i), VelocityCommand{0.0, 0, 0, 0}, w);
+  EXPECT_LT(robot.state().pitch_rad, -5.0 * kDeg);
+}
+
+TEST(AerialRobot, RollsIntoALeftwardAccelerationAndATurn) {
+  const World w(0.2);
+  AerialRobot robot(AerialOptions{}, RobotState{}, Time{});
+  for (int i = 1; i <= 30; ++i) robot.update(at_ms(10.0 * i), VelocityCommand{0, 1.5, 0, 0}, w);
+  EXPECT_LT(robot.state().roll_rad, -5.0 * kDeg);  // left side down
+  EXPECT_NEAR(robot.state().pitch_rad, 0.0, 1e-9);
+  // A steady left turn at speed: the centripetal acceleration points left.
+  AerialRobot turning(AerialOptions{}, RobotState{}, Time{});
+  for (int i = 1; i <= 800; ++i) turning.update(at_ms(10.0 * i), VelocityCommand{2.0, 0, 0, 0.5}, w);
+  EXPECT_NEAR(turning.state().roll_rad, -std::atan(2.0 * 0.5 / 9.80665), 0.5 * kDeg);
 }
 
 TEST(LeggedRobot, WalksAlongTheFloorOfAGeneratedTunnel) {

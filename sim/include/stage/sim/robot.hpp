@@ -1,7 +1,8 @@
-// Robot motion models of the simulator (issue "Simulator and HIL harness",
-// part 4): a legged robot (2.5D, holonomic body-frame velocity and yaw rate,
-// follows the floor, step-height limit) and an aerial robot (3D velocity and
-// yaw rate). Both respond to commands as first-order lags (tau) with
+// Robot motion models of the simulator (docs/simulator.md "Robot models"): a
+// legged robot (2.5D, holonomic body-frame velocity and yaw rate, follows the
+// floor, step-height limit, roll and pitch from a plane fitted to the floor
+// under its footprint) and an aerial robot (3D velocity and yaw rate, tilting
+// with its acceleration like a quadrotor). Both respond to commands as first-order lags (tau) with
 // acceleration limits, and detect and record collisions with the ground
 // truth. Pure: time is passed in. Construction may throw; update() is
 // noexcept, allocates nothing and returns a status.
@@ -61,6 +62,13 @@ struct LeggedOptions {
   double max_drop_m = 0.6;         ///< deepest step down it takes
   double max_dt_s = 0.1;           ///< longer update gaps are clamped
   std::size_t collision_capacity = 4096;
+  /// Half edge of the square footprint whose floor heights give roll and
+  /// pitch (a 7 x 7 grid of samples, least-squares plane) [m].
+  double footprint_half_m = 0.3;
+  /// Roll and pitch follow the fitted plane through a first-order lag (the
+  /// body does not jump on a step edge; it also averages the voxel steps of
+  /// the ground truth) [s]; 0: no lag.
+  double attitude_tau_s = 0.1;
 };
 
 struct AerialOptions {
@@ -70,6 +78,10 @@ struct AerialOptions {
   double radius_m = 0.3;  ///< collision sphere
   double max_dt_s = 0.1;
   std::size_t collision_capacity = 4096;
+  /// Tilt follows the acceleration (pitch = atan(a_forward / g), roll =
+  /// -atan(a_left / g)) through a first-order lag with this time constant [s].
+  double tilt_tau_s = 0.1;
+  double max_tilt_rad = 0.6;  ///< roll and pitch are limited to +/- this
 };
 
 void read_config(core::config::Node& node, LeggedOptions& out);
@@ -95,7 +107,8 @@ class RobotBase {
   /// Collisions not recorded because the record was full.
   std::size_t collisions_dropped() const noexcept { return dropped_; }
   std::size_t bad_commands() const noexcept { return bad_commands_; }
-  /// Pose of the base (yaw only) for the lidar (compose with the mount).
+  /// Full 6-DoF pose of the base, R = Rz(yaw) Ry(pitch) Rx(roll), for the
+  /// lidar and depth simulators (compose with the mount).
   Pose pose() const noexcept;
 
  protected:
@@ -128,6 +141,10 @@ class LeggedRobot final : public RobotBase {
   const LeggedOptions& options() const noexcept { return options_; }
 
  private:
+  /// Roll and pitch from the floor under the footprint at the current pose,
+  /// reached through the attitude lag over dt (dt 0: at once).
+  void attitude_from_floor(const World& world, double dt) noexcept;
+
   LeggedOptions options_;
 };
 
@@ -138,7 +155,11 @@ class AerialRobot final : public RobotBase {
   const AerialOptions& options() const noexcept { return options_; }
 
  private:
+  /// Roll and pitch from the horizontal acceleration of the last dt.
+  void tilt(double dt) noexcept;
+
   AerialOptions options_;
+  Eigen::Vector2d prev_velocity_{Eigen::Vector2d::Zero()};  ///< heading-frame vx, vy
 };
 
 }  // namespace stage::sim
