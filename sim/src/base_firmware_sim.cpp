@@ -54,6 +54,7 @@ void read_config(core::config::Node& node, BaseFirmwareSimOptions& out) {
   node.get_ms("planner_heartbeat_timeout_ms", out.planner_heartbeat_timeout, {1.0, 10000.0});
   node.get_ms("mode_transition_ms", out.mode_transition, {0.0, 60000.0});
   node.get("max_counter_jump", out.max_counter_jump, {1, 7});
+  node.get("protocol_version", out.protocol_version, {1, fw::kProtocolVersion});
   auto& limits = node.child("limits");
   limits.get("horizontal_speed_mps", out.max_horizontal_speed_mps, {0.0, 8.19});
   limits.get("vertical_speed_mps", out.max_vertical_speed_mps, {0.0, 8.19});
@@ -158,6 +159,8 @@ BaseFirmwareSim::BaseFirmwareSim(const BaseFirmwareSimOptions& options, core::Ti
           "command and planner heartbeat timeouts must be > 0");
   require(o.mode_transition >= core::Duration::zero(), "mode_transition must be >= 0");
   require(o.max_counter_jump >= 1 && o.max_counter_jump <= 7, "max_counter_jump must be 1..7");
+  require(o.protocol_version >= 1 && o.protocol_version <= fw::kProtocolVersion,
+          "protocol_version must be 1 or 2");
   require(std::isfinite(o.drift_xy_sigma_m_per_sqrt_s) && o.drift_xy_sigma_m_per_sqrt_s >= 0.0 &&
               std::isfinite(o.drift_z_sigma_m_per_sqrt_s) && o.drift_z_sigma_m_per_sqrt_s >= 0.0 &&
               std::isfinite(o.yaw_drift_rate_radps),
@@ -645,10 +648,14 @@ std::size_t BaseFirmwareSim::poll(core::Time now, const RobotState& truth,
                         mode_ != fw::BaseMode::kDisarmed && mode_ != fw::BaseMode::kFault;
     hb.low_battery = battery_pct_ < options_.low_battery_pct;
     hb.command_timeout = command_timed_out_;
+    // A version 1 base had no protocol_version signal: reserved bits, 0.
+    hb.protocol_version = options_.protocol_version >= 2 ? options_.protocol_version : 0;
     out[n++] = encoder_.heartbeat(hb, now);
   }
+  const std::size_t state_frame_count =
+      options_.protocol_version >= 2 ? fw::StateFrames::kCount : fw::StateFrames::kCount - 1;
   if (state_slot_.due(now, options_.state_period) &&
-      produce(state_slot_, options_.state_period, fw::StateFrames::kCount,
+      produce(state_slot_, options_.state_period, state_frame_count,
               silenced(OutageKind::kState))) {
     fw::StatePoseXy xy{};
     fw::StatePoseZYaw zyaw{};
@@ -656,7 +663,9 @@ std::size_t BaseFirmwareSim::poll(core::Time now, const RobotState& truth,
     fw::StateAttitude attitude{};
     state_sample(now, truth, xy, zyaw, vel, attitude);
     if ((outage & (1U << static_cast<unsigned>(OutageKind::kPoseInvalid))) != 0) xy.pose_valid = false;
-    for (const fw::CanFrame& f : encoder_.state(xy, zyaw, vel, attitude, now).all()) out[n++] = f;
+    // Version 1: the first three frames only (no BASE_STATE_ATTITUDE).
+    const auto frames = encoder_.state(xy, zyaw, vel, attitude, now).all();
+    for (std::size_t i = 0; i < state_frame_count; ++i) out[n++] = frames[i];
   }
   const bool fault_due = fault_count_ > 0 && fault_slot_.due(now, options_.fault_period);
   if ((fault_changed_ || fault_due) &&

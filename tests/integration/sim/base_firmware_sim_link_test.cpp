@@ -114,7 +114,7 @@ TEST(BaseFirmwareSimLink, PlannerSeesLiveStateEqualToTruthAndTheBaseAppliesItsVe
   for (int k = 0; k < 100; ++k) {
     sent_truth = l.truth;  // what this step's state sample reports
     const BaseStepResult r = l.step(cmd);
-    EXPECT_GE(r.sent, 3U) << k;  // a state sample every step
+    EXPECT_GE(r.sent, fw::StateFrames::kCount) << k;  // a state sample every step
     EXPECT_EQ(r.send_failures, 0U);
   }
   const fw::LinkStatus& st = l.link.status();
@@ -155,6 +155,26 @@ TEST(BaseFirmwareSimLink, PlannerSeesLiveStateEqualToTruthAndTheBaseAppliesItsVe
   EXPECT_EQ(l.planner.counters().rx_gaps, 0U);
 }
 
+
+TEST(BaseFirmwareSimLink, PlannerDetectsABaseSpeakingProtocolVersionOne) {
+  // docs/firmware_protocol.md section 4.1: no attitude frame, version bits 0.
+  BaseFirmwareSimOptions old;
+  old.protocol_version = 1;
+  Link l(old);
+  for (int k = 0; k < 50; ++k) (void)l.step(fw::VelocityCommand{0.5, 0, 0, 0});
+  const fw::LinkStatus& st = l.link.update(l.now);
+  EXPECT_TRUE(st.link_up);
+  EXPECT_TRUE(st.protocol_mismatch);
+  EXPECT_EQ(st.base_protocol_version, 0);
+  EXPECT_FALSE(st.state_fresh);
+  EXPECT_FALSE(st.ok());
+  const fw::LinkCounters& c = l.link.counters();
+  EXPECT_EQ(c.states_published, 0U);
+  EXPECT_GE(c.states_missing_attitude, 49U);  // every sample, the last once its window is over
+  EXPECT_EQ(c.states_missing_attitude, c.states_incomplete);
+  EXPECT_GT(c.heartbeats_wrong_version, 0U);
+  EXPECT_EQ(c.of(fw::MessageKind::kBaseStateAttitude).accepted, 0U);
+}
 TEST(BaseFirmwareSimLink, AnEStopFromTheBaseLatchesInBaseLinkUntilReleasedAndReset) {
   Link l;
   const fw::VelocityCommand cmd{0.4, 0.0, 0.0, 0.0};

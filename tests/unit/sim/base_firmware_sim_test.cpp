@@ -682,7 +682,7 @@ TEST(BaseFirmwareSimOutage, StateOutageMakesThePlannersStateStaleWhileTheLinkSta
     stale += st.state_fresh ? 0 : 1;
   });
   EXPECT_GT(stale, 25);
-  EXPECT_EQ(base.counters().frames_suppressed, 60U);  // 20 samples x 3 frames
+  EXPECT_EQ(base.counters().frames_suppressed, 20U * fw::StateFrames::kCount);  // 20 samples
   // Not produced at all: the planner sees no counter gap.
   EXPECT_EQ(link.counters().of(fw::MessageKind::kBaseStatePoseXy).lost_by_counter, 0U);
 }

@@ -64,7 +64,9 @@ struct LinkCounters {
   std::uint64_t unknown_id = 0;
   std::uint64_t not_data_frame = 0;
   std::uint64_t states_published = 0;
-  std::uint64_t states_incomplete = 0;     ///< partial samples replaced by a newer sample
+  /// Partial samples dropped: replaced by a newer sample, or still incomplete
+  /// a whole window after their first frame (section 4).
+  std::uint64_t states_incomplete = 0;
   std::uint64_t states_window_exceeded = 0;///< complete samples spread over more than the window
   /// Incomplete samples that held every part but BASE_STATE_ATTITUDE: what a
   /// version 1 base sends (section 4.1). Also counted in states_incomplete.

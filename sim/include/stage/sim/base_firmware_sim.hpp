@@ -114,6 +114,10 @@ struct BaseFirmwareSimOptions {
   core::Duration mode_transition = core::from_ms(1000);
   /// Largest accepted forward jump of a planner frame's rolling counter (1..7).
   std::uint8_t max_counter_jump = 3;
+  /// Protocol version the simulated base speaks (docs/firmware_protocol.md
+  /// section 4.1): 2, or 1 to stand in for an old base (no
+  /// BASE_STATE_ATTITUDE, protocol_version bits 0).
+  std::uint8_t protocol_version = fw::kProtocolVersion;
 
   /// The base's own limits on a command (0 = none beyond the wire format);
   /// a command beyond them is scaled down, direction kept (counted).
