@@ -4,6 +4,7 @@
 // bytes cut into CAN frames, go through the codec and BaseLink with time
 // advancing, and the link's invariants are checked.
 #include <array>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
@@ -53,6 +54,20 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const fw::Decoded d = fw::decode(f);
     if (d.status == fw::DecodeStatus::kOk) check(f.dlc == 8);
     (void)link.on_frame(f);
+    // The same payload sealed (DLC 8, valid CRC), so that every signal
+    // decoder and the state assembly see arbitrary values: decoded angles
+    // stay within their documented ranges (docs/firmware_protocol.md 3).
+    fw::CanFrame sealed = f;
+    sealed.dlc = 8;
+    fw::seal_frame(sealed, fw::frame_counter(sealed));
+    const fw::Decoded ds = fw::decode(sealed);
+    const auto* a = std::get_if<fw::StateAttitude>(&ds.message);
+    if (ds.status == fw::DecodeStatus::kOk && a != nullptr) {
+      check(std::abs(a->roll_rad) <= 3.1416 + 1e-9 && std::abs(a->pitch_rad) <= 1.5708 + 1e-9);
+    }
+    (void)link.on_frame(sealed);
+    const fw::RobotState& rs = link.latest_state();
+    check(std::abs(rs.roll_rad) <= 3.1416 + 1e-9 && std::abs(rs.pitch_rad) <= 1.5708 + 1e-9);
     const fw::LinkStatus& s = link.update(now);
     // An active or latched e-stop never leaves the link "ok".
     if (s.estop_active || s.estop_latched) check(!s.ok());
