@@ -49,6 +49,7 @@ FrameProcessor::FrameProcessor(const TraversabilityOptions& options,
   for (std::uint32_t v = 0; v < k_.height; ++v) ray_z_[v] = -(v - k_.cy) / k_.fy;
   const std::size_t cells = static_cast<std::size_t>(grid_.cells_per_side()) * grid_.cells_per_side();
   accum_.assign(cells, Accum{});
+  seen_.assign(cells, 0);
   touched_.reserve(cells);
   touched_keys_.reserve(cells);
   pixel_cell_.assign(k_.pixel_count(), -1);
@@ -76,6 +77,7 @@ inline void FrameProcessor::bin_one(std::size_t pixel, const Eigen::Vector3d& p,
   Accum& a = accum_[static_cast<std::size_t>(i)];
   const double z = p.z() - z_ref;
   if (a.n == 0) {
+    seen_[static_cast<std::size_t>(i)] = 1;
     touched_.push_back(i);
     touched_keys_.push_back(grid_.key_of(p.head<2>()));
     a.min_z = a.max_z = static_cast<float>(z);
@@ -100,6 +102,23 @@ void FrameProcessor::bin_pixels(const DepthAt& depth_at, const Eigen::Isometry3d
   const std::int32_t wrap_x = ((o.ix % n) + n) % n;
   const std::int32_t wrap_y = ((o.iy % n) + n) % n;
   const double z_ref = t.z();
+  // Neighbouring pixels mostly fall into the same cell: its sums are kept in
+  // registers (run) and written back when the cell changes.
+  std::int32_t run_idx = -1;
+  Accum run;
+  auto flush = [&]() {
+    if (run_idx < 0) return;
+    Accum& a = accum_[static_cast<std::size_t>(run_idx)];
+    if (a.n == 0) {
+      a = run;
+    } else {
+      a.n += run.n;
+      a.sum_z += run.sum_z;
+      a.sum_zz += run.sum_zz;
+      a.min_z = std::min(a.min_z, run.min_z);
+      a.max_z = std::max(a.max_z, run.max_z);
+    }
+  };
   std::size_t i = 0;
   for (std::uint32_t v = 0; v < k_.height; ++v) {
     const Eigen::Vector3d row = r.col(0) + ray_z_[v] * r.col(2);
@@ -110,33 +129,42 @@ void FrameProcessor::bin_pixels(const DepthAt& depth_at, const Eigen::Isometry3d
         continue;
       }
       const Eigen::Vector3d p = t + d * (row + ray_y_[u] * c1);
-      const double fx = std::floor(p.x() * inv_cell) - o.ix;
-      const double fy = std::floor(p.y() * inv_cell) - o.iy;
+      // Cell coordinates relative to the window origin; truncation equals
+      // floor for the non-negative values that are kept.
+      const double fx = p.x() * inv_cell - o.ix;
+      const double fy = p.y() * inv_cell - o.iy;
       if (!(fx >= 0.0 && fx < n && fy >= 0.0 && fy < n)) {
         pixel_cell_[i] = -1;
         continue;
       }
-      std::int32_t lx = static_cast<std::int32_t>(fx) + wrap_x;
-      std::int32_t ly = static_cast<std::int32_t>(fy) + wrap_y;
+      const auto cx = static_cast<std::int32_t>(fx);
+      const auto cy = static_cast<std::int32_t>(fy);
+      std::int32_t lx = cx + wrap_x;
+      std::int32_t ly = cy + wrap_y;
       lx -= lx >= n ? n : 0;
       ly -= ly >= n ? n : 0;
       const std::int32_t idx = ly * n + lx;
       pixel_cell_[i] = idx;
-      Accum& a = accum_[static_cast<std::size_t>(idx)];
       const double z = p.z() - z_ref;
       const auto zf = static_cast<float>(z);
-      if (a.n == 0) {
-        touched_.push_back(idx);
-        touched_keys_.push_back({static_cast<std::int32_t>(fx) + o.ix, static_cast<std::int32_t>(fy) + o.iy});
-        a.min_z = a.max_z = zf;
+      if (idx != run_idx) {
+        flush();
+        run_idx = idx;
+        run = Accum{0, 0.0, 0.0, zf, zf};
+        if (accum_[static_cast<std::size_t>(idx)].n == 0 && !seen_[static_cast<std::size_t>(idx)]) {
+          seen_[static_cast<std::size_t>(idx)] = 1;
+          touched_.push_back(idx);
+          touched_keys_.push_back({cx + o.ix, cy + o.iy});
+        }
       }
-      a.min_z = std::min(a.min_z, zf);
-      a.max_z = std::max(a.max_z, zf);
-      ++a.n;
-      a.sum_z += z;
-      a.sum_zz += z * z;
+      ++run.n;
+      run.sum_z += z;
+      run.sum_zz += z * z;
+      run.min_z = std::min(run.min_z, zf);
+      run.max_z = std::max(run.max_z, zf);
     }
   }
+  flush();
 }
 
 // Step 3 of "Per frame": slope, roughness, step, class and cost of one
@@ -272,7 +300,10 @@ void FrameProcessor::finish_frame(double z_ref) noexcept {
     Accum& a = accum_[static_cast<std::size_t>(touched_[j])];
     if (a.n >= opt_.min_points_per_cell) classify(touched_[j], touched_keys_[j], a);
   }
-  for (std::size_t j = 0; j < touched; ++j) accum_[static_cast<std::size_t>(touched_[j])] = Accum{};
+  for (std::size_t j = 0; j < touched; ++j) {
+    accum_[static_cast<std::size_t>(touched_[j])] = Accum{};
+    seen_[static_cast<std::size_t>(touched_[j])] = 0;
+  }
   touched_.clear();
   touched_keys_.clear();
   counters_.last_cells_measured = measured;

@@ -117,7 +117,8 @@ class FrameProcessor {
   std::vector<double> ray_y_;   ///< body-frame ray y per column: -(u - cx) / fx
   std::vector<double> ray_z_;   ///< body-frame ray z per row: -(v - cy) / fy
   std::vector<Accum> accum_;    ///< per grid storage index, this frame
-  std::vector<std::int32_t> touched_;  ///< storage indices with accum n > 0
+  std::vector<std::uint8_t> seen_;      ///< per storage index: in touched_ this frame
+  std::vector<std::int32_t> touched_;  ///< storage indices with pixels this frame
   std::vector<CellKey> touched_keys_;
   std::vector<std::int32_t> pixel_cell_;  ///< per pixel: storage index or -1
   cv::Mat class_img_;
