@@ -45,7 +45,11 @@ FrameProcessor::FrameProcessor(const TraversabilityOptions& options,
       tan_max_slope_(std::tan(options.max_slope_deg * std::numbers::pi / 180.0)) {
   ray_y_.resize(k_.width);
   ray_z_.resize(k_.height);
-  for (std::uint32_t u = 0; u < k_.width; ++u) ray_y_[u] = -(u - k_.cx) / k_.fx;
+  ray_yf_.resize(k_.width);
+  for (std::uint32_t u = 0; u < k_.width; ++u) {
+    ray_y_[u] = -(u - k_.cx) / k_.fx;
+    ray_yf_[u] = static_cast<float>(ray_y_[u]);
+  }
   for (std::uint32_t v = 0; v < k_.height; ++v) ray_z_[v] = -(v - k_.cy) / k_.fy;
   const std::size_t cells = static_cast<std::size_t>(grid_.cells_per_side()) * grid_.cells_per_side();
   accum_.assign(cells, Accum{});
@@ -53,6 +57,7 @@ FrameProcessor::FrameProcessor(const TraversabilityOptions& options,
   touched_.reserve(cells);
   touched_keys_.reserve(cells);
   pixel_cell_.assign(k_.pixel_count(), -1);
+  pixel_z_.assign(k_.pixel_count(), 0.0F);
   class_img_ = cv::Mat(static_cast<int>(k_.height), static_cast<int>(k_.width), CV_8UC1, cv::Scalar(0));
   cost_img_ = cv::Mat(static_cast<int>(k_.height), static_cast<int>(k_.width), CV_32FC1,
                       cv::Scalar(kUnknownCost));
@@ -101,7 +106,6 @@ void FrameProcessor::bin_pixels(const DepthAt& depth_at, const Eigen::Isometry3d
   const auto n = static_cast<std::int32_t>(grid_.cells_per_side());
   const std::int32_t wrap_x = ((o.ix % n) + n) % n;
   const std::int32_t wrap_y = ((o.iy % n) + n) % n;
-  const double z_ref = t.z();
   // Neighbouring pixels mostly fall into the same cell: its sums are kept in
   // registers (run) and written back when the cell changes.
   std::int32_t run_idx = -1;
@@ -119,44 +123,59 @@ void FrameProcessor::bin_pixels(const DepthAt& depth_at, const Eigen::Isometry3d
       a.max_z = std::max(a.max_z, run.max_z);
     }
   };
-  std::size_t i = 0;
+  const auto w = static_cast<std::size_t>(k_.width);
+  const auto lo = static_cast<float>(min_range_m_);
+  const auto hi = static_cast<float>(max_range_m_);
+  const auto nf = static_cast<float>(n);
+  // Window-relative origin of the camera (float keeps its precision there).
+  const auto tx = static_cast<float>(t.x() * inv_cell - o.ix);
+  const auto ty = static_cast<float>(t.y() * inv_cell - o.iy);
+  const auto c1x = static_cast<float>(c1.x() * inv_cell);
+  const auto c1y = static_cast<float>(c1.y() * inv_cell);
+  const auto c1z = static_cast<float>(c1.z());
+  float* zs = pixel_z_.data();
   for (std::uint32_t v = 0; v < k_.height; ++v) {
     const Eigen::Vector3d row = r.col(0) + ray_z_[v] * r.col(2);
-    for (std::uint32_t u = 0; u < k_.width; ++u, ++i) {
-      const double d = depth_at(i);
-      if (!(d >= min_range_m_ && d <= max_range_m_)) {
-        pixel_cell_[i] = -1;
-        continue;
-      }
-      const Eigen::Vector3d p = t + d * (row + ray_y_[u] * c1);
-      // Cell coordinates relative to the window origin; truncation equals
-      // floor for the non-negative values that are kept.
-      const double fx = p.x() * inv_cell - o.ix;
-      const double fy = p.y() * inv_cell - o.iy;
-      if (!(fx >= 0.0 && fx < n && fy >= 0.0 && fy < n)) {
-        pixel_cell_[i] = -1;
-        continue;
-      }
-      const auto cx = static_cast<std::int32_t>(fx);
-      const auto cy = static_cast<std::int32_t>(fy);
+    const auto rx = static_cast<float>(row.x() * inv_cell);
+    const auto ry = static_cast<float>(row.y() * inv_cell);
+    const auto rz = static_cast<float>(row.z());
+    const std::size_t i0 = v * w;
+    // Pass 1, branch-free (vectorisable): cell and height of every pixel.
+    for (std::size_t u = 0; u < w; ++u) {
+      const auto d = static_cast<float>(depth_at(i0 + u));
+      const float fx = tx + d * (rx + ray_yf_[u] * c1x);
+      const float fy = ty + d * (ry + ray_yf_[u] * c1y);
+      const bool ok = d >= lo && d <= hi && fx >= 0.0F && fx < nf && fy >= 0.0F && fy < nf;
+      const std::int32_t cx = ok ? static_cast<std::int32_t>(fx) : 0;
+      const std::int32_t cy = ok ? static_cast<std::int32_t>(fy) : 0;
       std::int32_t lx = cx + wrap_x;
       std::int32_t ly = cy + wrap_y;
       lx -= lx >= n ? n : 0;
       ly -= ly >= n ? n : 0;
-      const std::int32_t idx = ly * n + lx;
-      pixel_cell_[i] = idx;
-      const double z = p.z() - z_ref;
-      const auto zf = static_cast<float>(z);
+      pixel_cell_[i0 + u] = ok ? ly * n + lx : -1;
+      zs[i0 + u] = d * (rz + ray_yf_[u] * c1z);  // height relative to the camera
+    }
+    // Pass 2: the sums, a run of pixels in one cell at a time.
+    for (std::size_t u = 0; u < w; ++u) {
+      const std::int32_t idx = pixel_cell_[i0 + u];
+      if (idx < 0) continue;
+      const float zf = zs[i0 + u];
       if (idx != run_idx) {
         flush();
         run_idx = idx;
         run = Accum{0, 0.0, 0.0, zf, zf};
-        if (accum_[static_cast<std::size_t>(idx)].n == 0 && !seen_[static_cast<std::size_t>(idx)]) {
+        if (!seen_[static_cast<std::size_t>(idx)]) {
           seen_[static_cast<std::size_t>(idx)] = 1;
           touched_.push_back(idx);
-          touched_keys_.push_back({cx + o.ix, cy + o.iy});
+          // The world key from the storage index (inverse of the ring wrap).
+          std::int32_t kx = idx % n - wrap_x;
+          std::int32_t ky = idx / n - wrap_y;
+          kx += kx < 0 ? n : 0;
+          ky += ky < 0 ? n : 0;
+          touched_keys_.push_back({kx + o.ix, ky + o.iy});
         }
       }
+      const auto z = static_cast<double>(zf);
       ++run.n;
       run.sum_z += z;
       run.sum_zz += z * z;

@@ -115,12 +115,14 @@ class FrameProcessor {
   double max_range_m_;
   double tan_max_slope_;
   std::vector<double> ray_y_;   ///< body-frame ray y per column: -(u - cx) / fx
+  std::vector<float> ray_yf_;   ///< ray_y_ in float (the vectorised pass)
   std::vector<double> ray_z_;   ///< body-frame ray z per row: -(v - cy) / fy
   std::vector<Accum> accum_;    ///< per grid storage index, this frame
   std::vector<std::uint8_t> seen_;      ///< per storage index: in touched_ this frame
   std::vector<std::int32_t> touched_;  ///< storage indices with pixels this frame
   std::vector<CellKey> touched_keys_;
   std::vector<std::int32_t> pixel_cell_;  ///< per pixel: storage index or -1
+  std::vector<float> pixel_z_;            ///< per pixel: height relative to the camera [m]
   cv::Mat class_img_;
   cv::Mat cost_img_;
   Eigen::Vector3d last_t_ = Eigen::Vector3d::Zero();  ///< camera position of the frame
