@@ -29,7 +29,7 @@ log=build/aarch64/configure.log
 mkdir -p build/aarch64
 cmake --preset aarch64 "$@" >"$log" 2>&1 || { cat "$log"; say "FAILED: configure"; exit 1; }
 # Parts of the tree that are not product and are left out in the cross build
-# (the simulator's run report and stage_sim need OpenCV, which the sysroot
+# (the simulator's run report and stage_sim need OpenCV imgcodecs, which the sysroot
 # does not carry): listed so that a skip is seen, not silent.
 grep -E "^-- stage_.*(skipped|disabled)" "$log" | sed 's/^-- /ci: cross-arm64:   configure: /' || true
 
