@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <stdexcept>
 
@@ -193,16 +194,40 @@ void FrameProcessor::classify(std::int32_t index, CellKey key, const Accum& a) n
   const double cell = grid_.cell_m();
   const double hc = c.height_m;
   constexpr int kR = kPlaneRadius;
-  double hs[(2 * kR + 1) * (2 * kR + 1)];
-  double xs[(2 * kR + 1) * (2 * kR + 1)];
-  double ys[(2 * kR + 1) * (2 * kR + 1)];
+  constexpr int kW = 2 * kR + 1;
+  // The fused heights of the (2 kR + 1)^2 neighbourhood relative to this
+  // cell (NaN: outside the window or never measured), by ring index.
+  const auto n = static_cast<std::int32_t>(grid_.cells_per_side());
+  const CellKey o = grid_.origin();
+  const std::int32_t lx0 = key.ix - o.ix;
+  const std::int32_t ly0 = key.iy - o.iy;
+  const std::int32_t wrap_x = ((o.ix % n) + n) % n;
+  const std::int32_t wrap_y = ((o.iy % n) + n) % n;
+  double nh[kW][kW];
+  for (int dj = -kR; dj <= kR; ++dj) {
+    const std::int32_t ly = ly0 + dj;
+    for (int di = -kR; di <= kR; ++di) {
+      const std::int32_t lx = lx0 + di;
+      double h = std::numeric_limits<double>::quiet_NaN();
+      if (lx >= 0 && lx < n && ly >= 0 && ly < n) {
+        std::int32_t rx = lx + wrap_x;
+        std::int32_t ry = ly + wrap_y;
+        rx -= rx >= n ? n : 0;
+        ry -= ry >= n ? n : 0;
+        h = static_cast<double>(grid_.at_index(ry * n + rx).height_m) - hc;
+      }
+      nh[dj + kR][di + kR] = h;
+    }
+  }
+  double hs[kW * kW];
+  double xs[kW * kW];
+  double ys[kW * kW];
   int m = 0;
   double step = 0.0;
   for (int dj = -kR; dj <= kR; ++dj) {
     for (int di = -kR; di <= kR; ++di) {
-      const CellState* nb = grid_.cell({key.ix + di, key.iy + dj});
-      if (nb == nullptr || !std::isfinite(nb->height_m)) continue;
-      const double dh = static_cast<double>(nb->height_m) - hc;
+      const double dh = nh[dj + kR][di + kR];
+      if (!std::isfinite(dh)) continue;
       if (std::abs(dh) > opt_.max_step_m) {  // another surface (a wall, a ledge): not in the plane
         if (std::abs(di) <= 1 && std::abs(dj) <= 1) step = std::max(step, std::abs(dh));
         continue;
@@ -215,17 +240,11 @@ void FrameProcessor::classify(std::int32_t index, CellKey key, const Accum& a) n
   }
   // Step: the second difference of the heights along x, y and both
   // diagonals (zero on any plane, the step height next to an edge).
-  const auto height = [&](int di, int dj, double& h) {
-    const CellState* nb = grid_.cell({key.ix + di, key.iy + dj});
-    if (nb == nullptr || !std::isfinite(nb->height_m)) return false;
-    h = static_cast<double>(nb->height_m) - hc;
-    return true;
-  };
   constexpr int kDirs[4][2] = {{1, 0}, {0, 1}, {1, 1}, {1, -1}};
   for (const auto& d : kDirs) {
-    double ha = 0.0;
-    double hb = 0.0;
-    if (height(d[0], d[1], ha) && height(-d[0], -d[1], hb)) step = std::max(step, std::abs(ha + hb));
+    const double ha = nh[kR + d[1]][kR + d[0]];
+    const double hb = nh[kR - d[1]][kR - d[0]];
+    if (std::isfinite(ha) && std::isfinite(hb)) step = std::max(step, std::abs(ha + hb));
   }
   // Least-squares plane h = h0 + gx x + gy y through the neighbourhood.
   double gx = 0.0;
