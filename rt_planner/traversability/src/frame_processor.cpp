@@ -146,9 +146,10 @@ void FrameProcessor::bin_pixels(const DepthAt& depth_at, const Eigen::Isometry3d
       const auto d = static_cast<float>(depth_at(i0 + u));
       const float fx = tx + d * (rx + ray_yf_[u] * c1x);
       const float fy = ty + d * (ry + ray_yf_[u] * c1y);
-      const bool ok = d >= lo && d <= hi && fx >= 0.0F && fx < nf && fy >= 0.0F && fy < nf;
-      const std::int32_t cx = ok ? static_cast<std::int32_t>(fx) : 0;
-      const std::int32_t cy = ok ? static_cast<std::int32_t>(fy) : 0;
+      // Bitwise & and clamped conversions: no control flow in this loop.
+      const bool ok = (d >= lo) & (d <= hi) & (fx >= 0.0F) & (fx < nf) & (fy >= 0.0F) & (fy < nf);
+      const std::int32_t cx = static_cast<std::int32_t>(std::min(fx > 0.0F ? fx : 0.0F, nf - 1.0F));
+      const std::int32_t cy = static_cast<std::int32_t>(std::min(fy > 0.0F ? fy : 0.0F, nf - 1.0F));
       std::int32_t lx = cx + wrap_x;
       std::int32_t ly = cy + wrap_y;
       lx -= lx >= n ? n : 0;

@@ -156,7 +156,7 @@ TEST(Traversability, MissingDepthIsUnknown) {
 
 TEST(Traversability, D455NoiseModelKeepsTheFloorFlatAndTheWallAnObstacle) {
   // The depth simulator's model and default subpixel 0.08 at the native
-  // 848x480 size; range limited to 4 m.
+  // 848x480 size (emulated: synthetic_depth.hpp), cells out to 3.5 m.
   TraversabilityOptions opt = defaults_for(Profile::kLegged);
   FrameProcessor proc(opt, depth::DepthIntrinsics::d455());
   const Eigen::Isometry3d pose = camera_pose(opt.base_from_camera(), 0, 0, 0);
