@@ -252,23 +252,28 @@ void FrameProcessor::classify(std::int32_t index, CellKey key, const Accum& a) n
   double gy = 0.0;
   double residual = 0.0;
   if (m >= 3) {
-    Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
-    Eigen::Vector3d atb = Eigen::Vector3d::Zero();
+    // Normal equations from the sums; the residual sum of squares is
+    // h'h - b' A^-1 b for the least-squares solution (no second pass).
+    double sx = 0.0, sy = 0.0, sxx = 0.0, sxy = 0.0, syy = 0.0, sh = 0.0, sxh = 0.0, syh = 0.0, shh = 0.0;
     for (int j = 0; j < m; ++j) {
-      const Eigen::Vector3d row(1.0, xs[j], ys[j]);
-      ata += row * row.transpose();
-      atb += row * hs[j];
+      sx += xs[j];
+      sy += ys[j];
+      sxx += xs[j] * xs[j];
+      sxy += xs[j] * ys[j];
+      syy += ys[j] * ys[j];
+      sh += hs[j];
+      sxh += xs[j] * hs[j];
+      syh += ys[j] * hs[j];
+      shh += hs[j] * hs[j];
     }
-    if (std::abs(ata.determinant()) > 1e-12 * std::pow(cell, 4)) {
-      const Eigen::Vector3d sol = ata.ldlt().solve(atb);
+    Eigen::Matrix3d ata;
+    ata << m, sx, sy, sx, sxx, sxy, sy, sxy, syy;
+    const Eigen::Vector3d atb(sh, sxh, syh);
+    if (std::abs(ata.determinant()) > 1e-12 * cell * cell * cell * cell) {
+      const Eigen::Vector3d sol = ata.inverse() * atb;  // closed form for 3x3
       gx = sol[1];
       gy = sol[2];
-      double ss = 0.0;
-      for (int j = 0; j < m; ++j) {
-        const double e = hs[j] - sol[0] - gx * xs[j] - gy * ys[j];
-        ss += e * e;
-      }
-      residual = std::sqrt(ss / m);
+      residual = std::sqrt(std::max(0.0, shh - sol.dot(atb)) / m);
     }
   }
   const double g2 = gx * gx + gy * gy;
@@ -279,7 +284,8 @@ void FrameProcessor::classify(std::int32_t index, CellKey key, const Accum& a) n
   double sigma = 0.0;
   if (opt_.noise_subpixel > 0.0) {
     const Eigen::Vector2d centre = grid_.center_of(key);
-    const double range = std::hypot(centre.x() - last_t_.x(), centre.y() - last_t_.y(), hc - last_t_.z());
+    const Eigen::Vector3d ray(centre.x() - last_t_.x(), centre.y() - last_t_.y(), hc - last_t_.z());
+    const double range = ray.norm();
     // The noise is along the ray: its vertical part scales with the
     // ray's vertical component (small on ground seen at a grazing angle).
     const double vertical = std::abs(hc - last_t_.z()) / std::max(range, 1e-3);
