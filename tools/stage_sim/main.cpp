@@ -1,5 +1,5 @@
-// stage_sim: runs a simulator scenario against the planner (issue
-// "Simulator and HIL harness", part 6; docs/simulator.md "stage_sim").
+// stage_sim: runs a simulator scenario against the planner (docs/simulator.md
+// "stage_sim").
 //   stage_sim --scenario FILE [--mode hil|lockstep] [--report DIR] [--seed N]
 //             [--time-limit S] [--pcap FILE] [--planner PATH] [--quiet]
 // Exit codes: 0 the route was completed without a collision; 1 the run

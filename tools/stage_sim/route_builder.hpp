@@ -1,5 +1,5 @@
 // The route a stage_sim run sends the robot along (until the STAGE planner
-// issues land, the mission is a waypoint route; docs/simulator.md "Routes"):
+// is built, the mission is a waypoint route; docs/simulator.md "Scenarios", route.auto):
 // explicit waypoints from the scenario, or an automatic tour of a generated
 // world's centreline graph: depth-first from the junction nearest the start,
 // along every passage not yet driven, back along the way it came at dead

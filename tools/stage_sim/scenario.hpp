@@ -1,5 +1,4 @@
-// stage_sim scenario files (issue "Simulator and HIL harness", part 8;
-// docs/simulator.md "Scenarios"): which world, which robot, which route, the
+// stage_sim scenario files (docs/simulator.md "Scenarios"): which world, which robot, which route, the
 // sensor and base simulators' options, the scene timeline and the run limits.
 // The planner side (map, planner, control, firmware) is NOT configured here:
 // it comes from the stage_planner profile the scenario names

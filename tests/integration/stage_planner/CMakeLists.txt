@@ -3,7 +3,7 @@
 # the controller link and the route mission against a base played by the
 # test on the UDP CAN tunnel.
 
-# Route mission (issue 6): --route, --set, --stats-out; the JSON is checked
+# Route mission (docs/mission.md): --route, --set, --stats-out; the JSON is checked
 # with nlohmann-json.
 find_package(nlohmann_json QUIET)
 if(TARGET nlohmann_json::nlohmann_json)

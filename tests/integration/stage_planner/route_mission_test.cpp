@@ -1,4 +1,4 @@
-// stage_planner runs a route mission end to end (issue 6): the real binary
+// stage_planner runs a route mission end to end (docs/mission.md): the real binary
 // with config/sim/planner.yaml and --route on a short route, no lidar
 // packets at all (the mission update must not wait for a scan). The test
 // plays the base over the UDP CAN tunnel (planner 127.0.0.1:47800, base

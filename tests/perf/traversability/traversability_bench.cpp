@@ -10,6 +10,8 @@
 // Targets: p99 <= 5 ms (848x480), <= 1.5 ms (424x240) on one core.
 #include <benchmark/benchmark.h>
 
+#include "../../support/allocation_count.hpp"
+
 #include <algorithm>
 #include <ctime>
 #include <vector>
@@ -17,9 +19,6 @@
 #include "stage/core/time.hpp"
 #include "stage/traversability/frame_processor.hpp"
 #include "synthetic_depth.hpp"
-#ifdef STAGE_HAVE_ALLOC_GUARD
-#include "stage/core/alloc_guard.hpp"
-#endif
 
 namespace {
 
@@ -31,13 +30,7 @@ double thread_cpu_us() {
   return static_cast<double>(ts.tv_sec) * 1e6 + static_cast<double>(ts.tv_nsec) * 1e-3;
 }
 
-std::uint64_t allocations_now() {
-#ifdef STAGE_HAVE_ALLOC_GUARD
-  return stage::core::thread_allocation_counts().allocations;
-#else
-  return 0;
-#endif
-}
+using stage::test_support::allocations_now;
 
 struct Frames {
   std::vector<std::vector<std::uint16_t>> depth;

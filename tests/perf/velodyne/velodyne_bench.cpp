@@ -14,6 +14,8 @@
 // (BM_DecodeAssemble/*_copy) is decode() into PacketPoints + add_packet().
 #include <benchmark/benchmark.h>
 
+#include "../../support/allocation_count.hpp"
+
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -31,9 +33,6 @@
 #include "stage/velodyne/pcap_reader.hpp"
 #include "stage/velodyne/scan_assembler.hpp"
 #include "stage/velodyne/time_sync.hpp"
-#ifdef STAGE_HAVE_ALLOC_GUARD
-#include "stage/core/alloc_guard.hpp"
-#endif
 
 namespace {
 
@@ -64,13 +63,7 @@ const Capture& capture() {
   return c;
 }
 
-std::uint64_t allocations_now() {
-#ifdef STAGE_HAVE_ALLOC_GUARD
-  return stage::core::thread_allocation_counts().allocations;
-#else
-  return 0;
-#endif
-}
+using stage::test_support::allocations_now;
 
 void report(benchmark::State& state, std::uint64_t packets, std::uint64_t points, std::uint64_t allocs) {
   state.SetItemsProcessed(static_cast<std::int64_t>(packets));

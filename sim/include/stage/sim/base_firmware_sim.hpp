@@ -1,4 +1,4 @@
-// Base firmware simulator (issue 6 "Simulator and HIL harness", part 5): the
+// Base firmware simulator (docs/base_firmware_sim.md): the
 // base side of the CAN protocol of docs/firmware_protocol.md. It receives
 // the planner's frames (section 3: PLANNER_VELOCITY_CMD, PLANNER_MODE_REQUEST,
 // PLANNER_HEARTBEAT), checks them like real firmware (frame type, ID, DLC,

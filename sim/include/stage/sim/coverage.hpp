@@ -1,4 +1,4 @@
-// Run-report coverage (issue "Simulator and HIL harness", part 6: report.json
+// Run-report coverage (docs/sim_report.md "Coverage": report.json
 // "coverage of the reachable free volume counted on 0.5 m voxels as in CMU's
 // exploration development environment"). The reachable set is the ground
 // truth's flood fill (World::reachable_volume_cells); the explored set is the

@@ -1,4 +1,4 @@
-// Depth camera simulator (issue 6 "Simulator and HIL harness", part 3: a
+// Depth camera simulator (docs/depth.md "Simulator": a
 // RealSense D455 class camera, resolution and rate from config, noise,
 // 16-bit depth frames). Ray-casts the ground truth (World::cast_ray) once per
 // pixel (or per stride x stride block) from the camera pose and writes depth

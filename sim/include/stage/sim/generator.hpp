@@ -1,5 +1,5 @@
-// Seeded procedural generator of subterranean worlds (issue "Simulator and
-// HIL harness", part 1a): a centreline graph of passages (plus caverns,
+// Seeded procedural generator of subterranean worlds (docs/simulator.md
+// "Generator"): a centreline graph of passages (plus caverns,
 // shafts and rooms) is carved out of solid rock; only a shell of solid
 // voxels around the free space is stored, so the tree stays small.
 // Deterministic for a seed on every platform (random.hpp). Not real-time

@@ -1,4 +1,4 @@
-// VLP-16 simulator (issue "Simulator and HIL harness", part 3; VLP-16 User
+// VLP-16 simulator (docs/simulator.md "VLP-16 sensor model"; VLP-16 User
 // Manual chapter 9: data packet = 12 blocks x 2 firing sequences x 16 lasers,
 // 110.592 us per block; position packet). Ray-casts the ground truth from the
 // sensor pose along the sweep and emits byte-exact packets that

@@ -1,4 +1,4 @@
-// Mesh worlds (issue "Simulator and HIL harness", part 1c): an STL / OBJ /
+// Mesh worlds (docs/simulator.md "Worlds"): an STL / OBJ /
 // PLY mesh read through assimp and voxelised (every voxel a triangle
 // touches becomes solid). Available when the library was built with assimp
 // (STAGE_SIM_HAVE_ASSIMP). Not real-time safe.

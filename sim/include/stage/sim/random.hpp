@@ -1,5 +1,5 @@
-// Portable seeded random numbers for the simulator (issue "Simulator and
-// HIL harness": determinism for a seed on every standard library). The raw
+// Portable seeded random numbers for the simulator (docs/simulator.md
+// "stage_sim": determinism for a seed on every standard library). The raw
 // 64-bit draws of std::mt19937_64 are specified by the standard; the
 // std::*_distribution adaptors are not, so uniform and Gaussian values are
 // derived here from the raw draws. Real-time safe (no allocation).

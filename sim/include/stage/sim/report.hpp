@@ -1,5 +1,5 @@
-// Run report of stage_sim (issue "Simulator and HIL harness", part 6: the
-// report directory): report.json (plain structs filled by the simulator,
+// Run report of stage_sim (docs/sim_report.md; docs/simulator.md "Report
+// directory"): report.json (plain structs filled by the simulator,
 // written atomically), map_topdown.png (ground truth, explored map, global
 // graph, trajectory, frontiers, removed edges) and explored_volume.png
 // (explored volume against time). Keys, units and the pictures' legend:

@@ -1,5 +1,4 @@
-// Scene changes of the simulated world (issue "Simulator and HIL harness",
-// part 2): doors that close, rockfalls that block a passage, and re-opening,
+// Scene changes of the simulated world (docs/simulator.md "Scene changes"): doors that close, rockfalls that block a passage, and re-opening,
 // fired at a time and optionally only once the robot cannot see the place.
 // Pure: time and the robot position are passed in; applying an event edits
 // the ground-truth tree (World::set_box). Configure may throw; update() is

@@ -1,4 +1,4 @@
-// Simulator ground truth (issue "Simulator and HIL harness", part 1: worlds):
+// Simulator ground truth (docs/simulator.md "Worlds"):
 // an OctoMap OcTree whose occupied voxels are solid rock / walls; every other
 // cell (free or unknown) is free space. Metadata (start pose, named regions
 // such as doors, bounds) lives in a sidecar YAML next to the .bt file

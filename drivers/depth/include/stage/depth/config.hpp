@@ -1,5 +1,5 @@
-// Options of the depth frame link over a local UDP socket (docs/depth.md,
-// issue 6 part 6: in hil mode stage_sim sends depth frames to stage_planner
+// Options of the depth frame link over a local UDP socket (docs/depth.md
+// "Link options": in hil mode stage_sim sends depth frames to stage_planner
 // over loopback). One struct serves both ends: the sender sends to
 // address:port, the receiver binds address:port. read_config loads it from
 // the strict YAML loader. Not real-time safe: start-up only.

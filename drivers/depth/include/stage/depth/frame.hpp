@@ -1,5 +1,5 @@
 // Depth frames of a RealSense D455 class stereo camera (DESIGN.md section 5,
-// drivers/depth; issue 6 part 3). The intrinsics follow the pinhole model of
+// drivers/depth; docs/depth.md "D455 intrinsics"). The intrinsics follow the pinhole model of
 // librealsense's rs2_intrinsics (pixel (u, v) at integer coordinates, principal
 // point (cx, cy), focal lengths in pixels, no distortion: the D455 depth
 // stream is rectified). Depth is 16-bit in `depth_unit_m` units along the

@@ -1,5 +1,5 @@
-// The depth frame link over a local UDP socket (docs/depth.md "Wire format";
-// issue 6 part 6). DepthSender encodes a frame (encoder.hpp) into buffers it
+// The depth frame link over a local UDP socket (docs/depth.md "Wire format"
+// and "Link options"). DepthSender encodes a frame (encoder.hpp) into buffers it
 // allocated at construction and sends its chunks with sendmmsg(2) on a
 // connected socket. DepthReceiver binds, reads with recvmmsg(2) into
 // preallocated buffers and feeds a DepthFrameAssembler (assembler.hpp).

@@ -3,7 +3,7 @@
 // robot's pose and integrate it into the world model (rt_planner/map: M_G,
 // rolling M_L, incremental frontiers = STAGE steps 1-2), checkpoint the map
 // every `checkpoint_period_s` and at stop. The STAGE local/global planner
-// (later issues) joins this thread behind the map update.
+// (DESIGN.md section 2, planned) joins this thread behind the map update.
 //
 // Pose sources: `firmware` (the base's latest RobotState from fw_rx, the
 // lidar placed by `sensor_mount`; a scan is skipped and counted while no

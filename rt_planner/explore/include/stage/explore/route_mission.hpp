@@ -1,6 +1,6 @@
 // The route mission: the first mode of the STAGE mission state machine
-// (DESIGN.md section 2; issue 6: "until the planner issues land, the mission
-// is a waypoint route ... followed through the real controller"). It turns a
+// (DESIGN.md section 2; docs/mission.md: until the STAGE planner is built,
+// the mission is a waypoint route followed through the real controller). It turns a
 // known Route into the controller's PathSegments (STAGE step 11,
 // ExecutePathSegment): a window of at most `window_waypoints` (<= 64)
 // waypoints holding the leg the robot is on (from the waypoint before the
