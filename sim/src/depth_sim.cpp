@@ -4,6 +4,8 @@
 // tuning white paper) and dropouts.
 #include "stage/sim/depth_sim.hpp"
 
+#include "stage/depth/config.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -13,17 +15,9 @@ namespace stage::sim {
 
 void read_config(core::config::Node& node, DepthSimOptions& out) {
   using core::config::Range;
-  std::uint32_t width = out.intrinsics.width;
-  std::uint32_t height = out.intrinsics.height;
-  node.get("width", width, Range<std::uint32_t>{16U, 1280U});
-  node.get("height", height, Range<std::uint32_t>{16U, 720U});
-  if (width != out.intrinsics.width || height != out.intrinsics.height) {
-    out.intrinsics = out.intrinsics.scaled(width, height);
-  }
+  // The stream's size and range keys (the camera's intrinsics, docs/depth.md).
+  depth::read_config(node, out.intrinsics);
   node.get("rate_hz", out.rate_hz, Range<double>{0.5, 90.0});
-  node.get("min_range_m", out.intrinsics.min_range_m, Range<double>{0.0, 10.0});
-  node.get("max_range_m", out.intrinsics.max_range_m, Range<double>{0.5, 65.0});
-  node.get("depth_unit_m", out.intrinsics.depth_unit_m, Range<double>{1e-5, 0.01});
   node.get("subpixel", out.subpixel, Range<double>{0.0, 1.0});
   node.get("baseline_m", out.baseline_m, Range<double>{0.01, 1.0});
   node.get("noise_scale", out.noise_scale, Range<double>{0.0, 10.0});
@@ -33,12 +27,6 @@ void read_config(core::config::Node& node, DepthSimOptions& out) {
   std::int64_t seed = static_cast<std::int64_t>(out.seed);
   node.get("seed", seed, Range<std::int64_t>{0, std::nullopt});
   out.seed = static_cast<std::uint64_t>(seed);
-  if (out.intrinsics.max_range_m <= out.intrinsics.min_range_m) {
-    node.error("max_range_m", "must be larger than min_range_m");
-  }
-  if (out.intrinsics.max_range_m / out.intrinsics.depth_unit_m > 65535.0) {
-    node.error("max_range_m", "does not fit 16 bits of depth_unit_m");
-  }
 }
 
 DepthCameraSimulator::DepthCameraSimulator(const World& world, const DepthSimOptions& options,

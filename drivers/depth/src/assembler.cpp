@@ -65,6 +65,7 @@ AssemblerStats DepthFrameAssembler::stats() const noexcept {
   s.frames_incomplete = counters_.frames_incomplete.get();
   s.frames_overwritten = counters_.frames_overwritten.get();
   s.frames_skipped = counters_.frames_skipped.get();
+  s.frames_missing = counters_.frames_missing.get();
   return s;
 }
 
@@ -150,6 +151,11 @@ ChunkResult DepthFrameAssembler::add(std::span<const std::uint8_t> datagram) noe
     return ChunkResult::kOutOfOrder;
   }
   if (!have_ref || ahead != 0) {
+    // Frames between the reference and this one that never showed a chunk
+    // (a jump beyond the restart window is a restarted sender, not a gap).
+    if (have_ref && ahead > 1 && static_cast<std::uint32_t>(ahead) <= kRestartWindow) {
+      counters_.frames_missing.add(static_cast<std::uint64_t>(ahead - 1));
+    }
     if (start_frame(h) == ChunkResult::kNoBuffer) {
       counters_.no_buffer.add();
       return ChunkResult::kNoBuffer;

@@ -27,4 +27,23 @@ void read_config(Node& node, DepthLinkOptions& out) {
   }
 }
 
+void read_config(Node& node, DepthIntrinsics& out) {
+  std::uint32_t width = out.width;
+  std::uint32_t height = out.height;
+  node.get("width", width, Range<std::uint32_t>{16U, wire::kMaxSide});
+  node.get("height", height, Range<std::uint32_t>{16U, wire::kMaxSide});
+  if (width != out.width || height != out.height) out = out.scaled(width, height);
+  node.get("fx", out.fx, Range<double>{1.0, 1e5});
+  node.get("fy", out.fy, Range<double>{1.0, 1e5});
+  node.get("cx", out.cx, Range<double>{-1e4, 1e4});
+  node.get("cy", out.cy, Range<double>{-1e4, 1e4});
+  node.get("min_range_m", out.min_range_m, Range<double>{0.0, 10.0});
+  node.get("max_range_m", out.max_range_m, Range<double>{0.5, 65.0});
+  node.get("depth_unit_m", out.depth_unit_m, Range<double>{1e-5, 0.01});
+  if (out.max_range_m <= out.min_range_m) node.error("max_range_m", "must be larger than min_range_m");
+  if (out.max_range_m / out.depth_unit_m > 65535.0) {
+    node.error("max_range_m", "does not fit 16 bits of depth_unit_m");
+  }
+}
+
 }  // namespace stage::depth

@@ -10,7 +10,7 @@ stage_add_test(depth_test
   LIBS stage::depth
   LABELS unit)
 stage_add_test(depth_link_test
-  SOURCES link_test.cpp
+  SOURCES link_test.cpp udp_source_test.cpp
   LIBS stage::depth
   LABELS integration)
 if(TARGET stage::alloc_guard)

@@ -69,6 +69,9 @@ struct AssemblerStats {
   std::uint64_t frames_incomplete = 0;   ///< in progress when a newer seq started (or flushed)
   std::uint64_t frames_overwritten = 0;  ///< complete but never acquired, replaced by a newer one
   std::uint64_t frames_skipped = 0;      ///< dropped by acquire_latest() for a newer one
+  /// Seqs never seen at all: the gap when a frame starts more than one seq
+  /// after the previous one (every datagram of those frames was lost).
+  std::uint64_t frames_missing = 0;
   /// Datagrams dropped for any reason.
   std::uint64_t dropped_chunks() const noexcept {
     return too_short + bad_magic + bad_version + bad_geometry + too_large + inconsistent +
@@ -121,7 +124,7 @@ class DepthFrameAssembler {
   struct Counters {
     core::RelaxedCounter datagrams, chunks_accepted, frames_completed, too_short, bad_magic,
         bad_version, bad_geometry, too_large, inconsistent, out_of_order, duplicate, no_buffer,
-        frames_incomplete, frames_overwritten, frames_skipped;
+        frames_incomplete, frames_overwritten, frames_skipped, frames_missing;
   };
 
   ChunkResult start_frame(const wire::ChunkHeader& h) noexcept;

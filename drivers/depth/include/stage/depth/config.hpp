@@ -11,6 +11,7 @@
 
 #include "stage/core/config.hpp"
 #include "stage/depth/assembler.hpp"
+#include "stage/depth/frame.hpp"
 
 namespace stage::depth {
 
@@ -43,5 +44,10 @@ struct DepthLinkOptions {
 /// Keys: address, port, rcvbuf_bytes, sndbuf_bytes, batch_size,
 /// max_datagram_bytes, max_width, max_height, frame_buffers, poll_timeout_ms.
 void read_config(core::config::Node& node, DepthLinkOptions& out);
+
+/// A camera stream's intrinsics. Keys: width, height (a new size scales the
+/// current field of view, DepthIntrinsics::scaled, before the other keys
+/// apply), fx, fy, cx, cy, min_range_m, max_range_m, depth_unit_m.
+void read_config(core::config::Node& node, DepthIntrinsics& out);
 
 }  // namespace stage::depth
