@@ -6,3 +6,4 @@ stage_add_test(core_latency_histogram_test SOURCES latency_histogram_test.cpp LI
 stage_add_test(core_rt_thread_test SOURCES rt_thread_test.cpp LIBS stage::core LABELS unit)
 stage_add_test(core_liveness_test SOURCES liveness_test.cpp LIBS stage::core LABELS unit)
 stage_add_test(core_no_alloc_test SOURCES no_alloc_test.cpp LIBS stage::core stage::alloc_guard LABELS unit)
+stage_add_test(core_triple_buffer_test SOURCES triple_buffer_test.cpp LIBS stage::core LABELS unit)
