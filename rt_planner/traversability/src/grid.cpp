@@ -33,6 +33,13 @@ TraversabilityGrid::TraversabilityGrid(std::uint32_t cells_per_side, double cell
   origin_ = {-ni_ / 2, -ni_ / 2};
 }
 
+bool TraversabilityGrid::copy_from(const TraversabilityGrid& other) noexcept {
+  if (other.n_ != n_ || other.cell_m_ != cell_m_) return false;
+  origin_ = other.origin_;
+  std::copy(other.cells_.begin(), other.cells_.end(), cells_.begin());
+  return true;
+}
+
 Eigen::Vector2d TraversabilityGrid::center_m() const noexcept {
   return {(origin_.ix + 0.5 * ni_) * cell_m_, (origin_.iy + 0.5 * ni_) * cell_m_};
 }

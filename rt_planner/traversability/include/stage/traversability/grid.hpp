@@ -89,6 +89,10 @@ class TraversabilityGrid {
 
   /// Clears every cell (unknown).
   void clear() noexcept;
+  /// Makes this grid a copy of `other` (window position and every cell)
+  /// without allocating; false (nothing copied) when the sizes differ. For
+  /// the keep-latest hand-over from the depth thread to the planner.
+  bool copy_from(const TraversabilityGrid& other) noexcept;
   /// Number of cells per class in the window (for telemetry and tests).
   std::uint32_t count(TerrainClass c) const noexcept;
 
