@@ -109,6 +109,20 @@ planner:
   # Follow a known route (docs/mission.md); or pass --route FILE for one run.
   # mission: {type: route, route_file: routes/survey.yaml, goal_tolerance_m: 0.3}
 
+# Depth camera -> traversability grid (docs/traversability.md; aerial:
+# obstacle against free only). `source: realsense` needs a build with
+# librealsense2 (not a Debian 12 package; `stage_planner --check` says whether
+# this build has it); else the UDP depth link or a recording folder
+# (docs/depth.md, "Sources").
+# depth:
+#   source: realsense
+#   camera: {width: 848, height: 480}
+traversability:
+  profile: aerial
+  mount_x_m: 0.15
+  mount_z_m: 0.05
+  mount_pitch_deg: 0.0
+
 # NMPC path tracking and safety supervision at 50 Hz (docs/control.md);
 # keep horizon_steps <= 25 for the aerial model (solve time).
 control:

@@ -117,6 +117,25 @@ planner:
   # Follow a known route (docs/mission.md); or pass --route FILE for one run.
   # mission: {type: route, route_file: routes/survey.yaml, goal_tolerance_m: 0.3}
 
+# Depth camera -> traversability grid (docs/traversability.md). A D455 on
+# Spot's front payload mount, USB3: `source: realsense` needs a build with
+# librealsense2 (not a Debian 12 package; `stage_planner --check` says whether
+# this build has it). Without it, frames come from the UDP depth link or a
+# recording folder (docs/depth.md, "Sources").
+# depth:
+#   source: realsense
+#   camera: {width: 848, height: 480}
+#   max_pose_wait_ms: 100
+traversability:
+  profile: legged
+  grid_size_m: 12.0
+  cell_m: 0.1
+  max_slope_deg: 25.0     # Spot walks steeper ramps; the planner keeps a margin
+  max_step_m: 0.15
+  mount_x_m: 0.35
+  mount_z_m: 0.55
+  mount_pitch_deg: 20.0
+
 # NMPC path tracking and safety supervision at 50 Hz (docs/control.md).
 control:
   robot_type: legged

@@ -37,12 +37,13 @@ lidar:
   dropout_probability: 0.01
 
 # RealSense D455 simulator (docs/depth.md): frames over UDP to 127.0.0.1:9750
-# (nothing reads them yet: stage_planner's depth thread is planned, with
-# traversability).
+# classified by stage_planner's depth thread (hil) or the same step in lockstep
+# (docs/simulator.md "Depth and terrain").
 depth:
   enabled: true
   mount: {x_m: 0.3, z_m: 0.45, pitch_deg: 20}
   camera: {width: 212, height: 120, rate_hz: 10, pixel_stride: 1}
+  class_images_at_s: [3, 20]
 
 robot_model: {radius_m: 0.3, body_height_m: 0.6, step_height_m: 0.25}
 

@@ -25,11 +25,19 @@ route:
     - {x_m: 26.0, y_m: 0.0}
     - {x_m: 15.0, y_m: 0.0}
     - {x_m: 6.0, y_m: 0.0}
+    # Back towards the rockfall: the depth camera looks at it from 4 m.
+    - {x_m: 20.0, y_m: 0.0}
 
 lidar:
   rpm: 600
   range_noise_sigma_m: 0.01
   dropout_probability: 0.01
+
+# RealSense D455 simulator (docs/depth.md), as corridor_door.
+depth:
+  enabled: true
+  mount: {x_m: 0.3, z_m: 0.45, pitch_deg: 20}
+  camera: {width: 212, height: 120, rate_hz: 10, pixel_stride: 1}
 
 robot_model: {radius_m: 0.3, body_height_m: 0.6, step_height_m: 0.25}
 

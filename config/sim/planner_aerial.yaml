@@ -74,6 +74,22 @@ planner:
   sensor_mount: {x_m: 0.0, y_m: 0.0, z_m: 0.15}
   max_state_age_ms: 200
 
+
+# The depth thread (docs/depth.md "Sources", docs/traversability.md): frames
+# from stage_sim over the UDP depth link on loopback, classified into the
+# robot-centred traversability grid. stage_sim sets the camera (intrinsics)
+# and the mount from its scenario (docs/simulator.md "Depth and terrain").
+depth:
+  source: udp
+  link: {address: 127.0.0.1, port: 9750, poll_timeout_ms: 100}
+  camera: {width: 212, height: 120}
+  max_pose_wait_ms: 100
+
+traversability:
+  profile: aerial
+  grid_size_m: 12.0
+  cell_m: 0.1
+
 # The controller follows the mission's segments through the simulated base.
 # The mission: stage_sim passes `--route FILE` (docs/mission.md), the same as
 #   planner.mission: {type: route, route_file: FILE}

@@ -106,6 +106,12 @@ int main(int argc, char** argv) {
                 cmd.config_path.c_str(), config.robot.name.c_str(),
                 std::string(to_string(config.robot.type)).c_str(),
                 std::string(to_string(config.planning_space())).c_str(), config.threads.size());
+    if (config.depth) {
+      std::printf("%s: depth thread: source %s, camera %ux%u; librealsense2 %s\n", cmd.config_path.c_str(),
+                  std::string(to_string(config.depth->source)).c_str(), config.depth->camera.width,
+                  config.depth->camera.height,
+                  stage::depth::realsense_available() ? "built in" : "not in this build (source realsense unavailable)");
+    }
     if (route) {
       const bool planar = config.planner->mission->options.planar;
       std::printf("%s: valid route (%zu waypoints, %.1f m%s)\n",
@@ -147,6 +153,10 @@ int main(int argc, char** argv) {
       if (parts.controller != nullptr) {
         report.controller_present = true;
         report.controller = parts.controller->run_stats();
+      }
+      if (parts.depth != nullptr) {
+        report.depth_present = true;
+        report.depth = parts.depth->run_stats();
       }
       if (parts.lidar != nullptr && parts.lidar->receiver() != nullptr) {
         report.lidar_present = true;

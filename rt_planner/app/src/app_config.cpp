@@ -164,6 +164,10 @@ void check_rates(Node& root, const AppConfig& c, const std::vector<std::string>&
     const core::Duration poll = core::from_ms(c.lidar->network.poll_timeout_ms);
     check.fits_deadline("lidar.network.poll_timeout_ms", ms_text(poll), poll, "lidar_rx");
   }
+  if (c.depth) {
+    const core::Duration poll = core::from_ms(c.depth->link.poll_timeout_ms);
+    check.fits_deadline("depth.link.poll_timeout_ms", ms_text(poll), poll, "depth");
+  }
   if (c.map && c.lidar) {  // the planner thread runs, with the default planner: options if absent
     const core::Duration poll = c.planner ? c.planner->scan_poll : PlannerOptions{}.scan_poll;
     check.fits_deadline("planner.scan_poll_ms", ms_text(poll), poll, "planner");
@@ -303,6 +307,21 @@ void read_config(Node& node, AppConfig& out) {
       node.error("control", std::string("robot_type does not match robot.type (") +
                                 (aerial ? "aerial" : "legged") + ")");
     }
+  }
+  // The traversability thresholds start from the robot type's profile.
+  out.traversability = traversability::defaults_for(
+      out.robot.type == RobotType::kAerial ? traversability::Profile::kAerial : traversability::Profile::kLegged);
+  if (node.has("traversability")) {
+    traversability::read_config(node.child("traversability"), out.traversability);
+    if ((out.traversability.profile == traversability::Profile::kAerial) != (out.robot.type == RobotType::kAerial)) {
+      node.error("traversability", std::string("profile does not match robot.type (") +
+                                       (out.robot.type == RobotType::kAerial ? "aerial" : "legged") + ")");
+    }
+  }
+  if (node.has("depth")) {
+    out.depth.emplace();
+    read_config(node.child("depth"), *out.depth);
+    if (!out.firmware) node.error("depth", "needs a firmware: section (the camera pose comes from the base poses)");
   }
   if (out.map && !out.lidar) node.error("map", "needs a lidar: section (the map is built from its scans)");
   if (out.planner && !out.map) node.error("planner", "needs a map: section");

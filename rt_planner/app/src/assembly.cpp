@@ -25,11 +25,17 @@ Assembly add_components(App& app, const Logger& log, std::optional<explore::Rout
     a.controller = c.get();
     app.add_component(std::move(c));
   }
+  if (cfg.depth && a.firmware != nullptr) {
+    auto c = std::make_unique<DepthComponent>(*cfg.depth, cfg.traversability, a.firmware, log);
+    a.depth = c.get();
+    app.add_component(std::move(c));
+  }
   if (cfg.map && a.lidar != nullptr) {
     // Started after lidar, firmware and controller, whose boxes it uses.
     auto c = std::make_unique<PlannerComponent>(cfg.planner.value_or(PlannerOptions{}), *cfg.map, a.lidar,
                                                 a.firmware, log);
     if (route) c->set_mission(std::move(*route), a.controller);
+    if (a.depth != nullptr) c->set_terrain(a.depth);
     a.planner = c.get();
     app.add_component(std::move(c));
   } else if (route) {

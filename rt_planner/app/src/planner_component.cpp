@@ -121,6 +121,7 @@ void PlannerComponent::start(ThreadLauncher& launcher) {
                                       : "no controller: the mission is tracked, nothing moves") +
               "; waiting for the robot's position");
   }
+  terrain_box_ = depth_ != nullptr ? depth_->grid_box() : nullptr;
   world_ = std::make_unique<map::WorldModel>(map_config_);
   points_.resize(rx_->config().scan.max_points_per_scan);
   fixed_pose_ = options_.fixed_pose.to_isometry();
@@ -235,6 +236,9 @@ void PlannerComponent::run(std::stop_token stop, Heartbeat alive) {
   while (!stop.stop_requested()) {
     const core::Time started = core::MonotonicClock::now();
     const bool any = take_scans(&alive, true);
+    // The newest traversability grid, for the executors' segment-end
+    // refinement (docs/traversability.md "Refinement").
+    if (terrain_box_ != nullptr && terrain_box_->take()) ++counters_.terrain_grids;
     // The mission runs every iteration: it never waits for a scan.
     run_mission(core::MonotonicClock::now());
     const core::Time now = core::MonotonicClock::now();
@@ -251,6 +255,10 @@ void PlannerComponent::run(std::stop_token stop, Heartbeat alive) {
   if (::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu) == 0) {
     cpu_ns_.store(std::int64_t{cpu.tv_sec} * 1'000'000'000 + cpu.tv_nsec, std::memory_order_release);
   }
+}
+
+const traversability::TraversabilityGrid* PlannerComponent::terrain() const noexcept {
+  return terrain_box_ != nullptr && terrain_box_->has_value() ? &terrain_box_->read_buffer() : nullptr;
 }
 
 PlannerComponent::RunStats PlannerComponent::run_stats() const {
@@ -347,7 +355,7 @@ void PlannerComponent::join() noexcept {
        << " memory_cap_reached=" << m.memory_cap_reached
        << " checkpoints_written=" << counters_.checkpoints_written
        << " checkpoint_failures=" << counters_.checkpoint_failures
-       << " iterations=" << counters_.iterations;
+       << " iterations=" << counters_.iterations << " terrain_grids=" << counters_.terrain_grids;
     if (mission_) {
       os << " mission_state=" << explore::to_string(mission_->state())
          << " waypoints_reached=" << mission_->waypoints_reached()

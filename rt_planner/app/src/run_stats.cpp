@@ -79,6 +79,32 @@ std::string to_json(const RunStatsReport& r) {
                 {"packet_drops", packet_drops},
                 {"scan_drops", scan_drops},
                 {"missing_packets", l.missing_packets}};
+  const DepthComponent::RunStats& d = r.depth;
+  j["depth"] = {{"present", r.depth_present},
+                {"source", r.depth_present ? d.source : "none"},
+                {"frames", d.frames.frames},
+                {"received", d.frames.taken},
+                {"dropped", d.frames.dropped()},
+                {"superseded", d.frames.superseded},
+                {"lost", d.frames.lost},
+                {"errors", d.frames.errors},
+                {"processed", d.terrain.processed},
+                {"no_pose", d.terrain.no_pose},
+                {"rejected", d.terrain.rejected},
+                {"pose_waits", d.terrain.waits},
+                {"grids_published", d.grids_published},
+                {"cpu_s", d.cpu_s}};
+  j["terrain_grid"] = {{"cells_per_side", d.grid_cells_per_side},
+                       {"cell_m", d.grid_cell_m},
+                       {"origin_ix", d.grid_origin_ix},
+                       {"origin_iy", d.grid_origin_iy},
+                       {"cells_flat", d.cells_flat},
+                       {"cells_rough", d.cells_rough},
+                       {"cells_step", d.cells_step},
+                       {"cells_obstacle", d.cells_obstacle},
+                       {"class_image", d.class_image_path},
+                       {"grid_image", d.grid_image_path}};
+  j["planner_terrain_grids"] = p.counters.terrain_grids;
   j["exit_code"] = r.exit_code < 0 ? 0 : r.exit_code;
   return j.dump(2) + "\n";
 }

@@ -4,8 +4,10 @@
 // firmware simulator (stage::sim BaseFirmwareNode) on the UDP CAN tunnel for
 // fw_rx and the controller, a segment for the controller to track.
 //  - Allocation guard (stage::alloc_guard, operator new and the C allocator):
-//    lidar_rx, fw_rx and the controller allocate nothing from the start of
-//    their bodies to their end, across seconds of traffic and the stop.
+//    lidar_rx, fw_rx, the controller and the depth thread allocate nothing
+//    from the start of their bodies to their end, across seconds of traffic
+//    (depth frames over the UDP depth link, classified with the base poses
+//    into the traversability grid the planner thread takes) and the stop.
 //  - A throwing thread: an injected std::bad_alloc out of a component's loop
 //    is caught at the thread's entry, reported (log, STATUS=), the controller
 //    ramps the robot to rest with the planner-fault heartbeat, and run()
@@ -42,6 +44,8 @@
 #include "stage/app/assembly.hpp"
 #include "stage/app/log.hpp"
 #include "stage/core/alloc_guard.hpp"
+#include "stage/depth/udp_link.hpp"
+#include "stage/depth/udp_source.hpp"
 #include "stage/fw/udp_tunnel.hpp"
 #include "../../support/sim_base.hpp"
 #include "stage/velodyne/pcap_reader.hpp"
@@ -123,6 +127,15 @@ class Robot {
     base_.node().udp_tunnel()->set_peer("127.0.0.1", planner_side->bound_port());
     if (parts.lidar != nullptr) lidar_port_ = parts.lidar->receiver()->data_port();
     controller_ = parts.controller;
+    if (parts.depth != nullptr) {
+      const auto* src = dynamic_cast<const stage::depth::UdpDepthSource*>(parts.depth->source());
+      ASSERT_NE(src, nullptr);
+      stage::depth::DepthLinkOptions o;
+      o.port = src->receiver().local_port();
+      depth_tx_ = std::make_unique<stage::depth::DepthSender>(o);
+      camera_ = parts.depth->pipeline()->processor().intrinsics();
+      depth_pixels_.assign(camera_.pixel_count(), 1500);  // a wall 1.5 m ahead
+    }
   }
 
   /// One pass: the segment's re-stamp, a few lidar packets, the base's step.
@@ -141,8 +154,14 @@ class Robot {
     for (int i = 0; i < 8 && lidar_port_ != 0 && packets_sent_ < packets_.size(); ++i) {
       send_packet(packets_[packets_sent_++]);
     }
+    if (depth_tx_ && now - last_depth_ >= core::from_ms(66)) {  // 15 Hz
+      last_depth_ = now;
+      const stage::depth::DepthFrameView f{++depth_seq_, now, camera_, stage::depth::CameraPose{}, depth_pixels_};
+      if (depth_tx_->send(f).ok()) ++depth_sent_;
+    }
     base_.step();
   }
+  std::uint64_t depth_sent() const { return depth_sent_; }
 
   bool run_until(const std::function<bool()>& done, core::Duration timeout) {
     const core::Time deadline = core::MonotonicClock::now() + timeout;
@@ -187,6 +206,12 @@ class Robot {
   stage::control::PathSegment segment_{};
   std::vector<std::vector<std::uint8_t>> packets_;
   std::size_t packets_sent_ = 0;
+  std::unique_ptr<stage::depth::DepthSender> depth_tx_;
+  stage::depth::DepthIntrinsics camera_{};
+  std::vector<std::uint16_t> depth_pixels_;
+  std::uint32_t depth_seq_ = 0;
+  std::uint64_t depth_sent_ = 0;
+  core::Time last_depth_{};
 };
 
 // The injected failure: a component on the thread table's telemetry row (no
@@ -275,7 +300,7 @@ class AppRunner {
   std::thread thread_;
 };
 
-TEST(AssembledThreads, LidarRxFwRxAndTheControllerAllocateNothingFromStartToStop) {
+TEST(AssembledThreads, LidarRxFwRxTheControllerAndDepthAllocateNothingFromStartToStop) {
   if (!core::c_allocator_counted()) GTEST_SKIP() << "only operator new is counted under a sanitizer";
   Robot robot;
   robot.load_capture();
@@ -289,17 +314,20 @@ TEST(AssembledThreads, LidarRxFwRxAndTheControllerAllocateNothingFromStartToStop
   ASSERT_NE(parts.lidar, nullptr);
   ASSERT_NE(parts.controller, nullptr);
   ASSERT_NE(parts.planner, nullptr);
+  ASSERT_NE(parts.depth, nullptr);
   AppRunner runner(a);
-  ASSERT_TRUE(observer.wait_started(4, core::from_seconds(20)));
+  ASSERT_TRUE(observer.wait_started(5, core::from_seconds(20)));
   robot.connect(parts);
 
-  // Every packet of the capture through lidar_rx, and at least three seconds
-  // of control (150 commands at 50 Hz) with the NMPC tracking the segment.
+  // Every packet of the capture through lidar_rx, at least three seconds
+  // of control (150 commands at 50 Hz) with the NMPC tracking the segment,
+  // and 30 depth frames classified with the base poses.
   const auto* rx = parts.lidar->receiver();
   const bool done = robot.run_until(
       [&] {
         return rx->stats().data_packets >= robot.packets_total() &&
-               robot.base().firmware().counters().commands_accepted >= 150 && robot.base().commanded_speed() > 0.3;
+               robot.base().firmware().counters().commands_accepted >= 150 && robot.base().commanded_speed() > 0.3 &&
+               parts.depth->pipeline()->counters().processed >= 30;
       },
       core::from_seconds(60));
   EXPECT_TRUE(done) << "packets " << rx->stats().data_packets << "/" << robot.packets_total() << ", commands "
@@ -309,7 +337,7 @@ TEST(AssembledThreads, LidarRxFwRxAndTheControllerAllocateNothingFromStartToStop
   EXPECT_EQ(runner.join(), 0);
 
   const auto counts = observer.counts();
-  for (const char* name : {"lidar_rx", "fw_rx", "controller"}) {
+  for (const char* name : {"lidar_rx", "fw_rx", "controller", "depth"}) {
     ASSERT_TRUE(counts.count(name)) << name << " did not run";
     EXPECT_EQ(counts.at(name), 0U) << name << " allocated after start";
   }
@@ -317,6 +345,13 @@ TEST(AssembledThreads, LidarRxFwRxAndTheControllerAllocateNothingFromStartToStop
   ASSERT_TRUE(counts.count("planner"));
   EXPECT_GT(counts.at("planner"), 0U);
   EXPECT_GT(parts.controller->run_stats().counters.solves, 100U);
+  // Every frame sent was taken or counted as dropped; the planner took grids.
+  const auto ds = parts.depth->run_stats();
+  EXPECT_EQ(ds.frames.taken + ds.frames.dropped(), robot.depth_sent());
+  EXPECT_GE(ds.terrain.processed, 30U);
+  EXPECT_EQ(ds.terrain.rejected, 0U);
+  EXPECT_GT(ds.cells_obstacle, 0U);
+  EXPECT_GT(parts.planner->run_stats().counters.terrain_grids, 0U);
 }
 
 TEST(AssembledThreads, AnExceptionOutOfAThreadStopsTheRobotReportsItAndRunReturnsOne) {
@@ -333,7 +368,7 @@ TEST(AssembledThreads, AnExceptionOutOfAThreadStopsTheRobotReportsItAndRunReturn
   const ThrowingComponentForTest* inject = injector.get();
   a.add_component(std::move(injector));
   AppRunner runner(a);
-  ASSERT_TRUE(observer.wait_started(5, core::from_seconds(20)));
+  ASSERT_TRUE(observer.wait_started(6, core::from_seconds(20)));
   robot.connect(parts);
   ASSERT_TRUE(robot.run_until([&] { return robot.base().commanded_speed() > 0.6; }, core::from_seconds(30)))
       << "the controller never reached cruise speed";

@@ -21,3 +21,7 @@ if(TARGET nlohmann_json::nlohmann_json)
                  LIBS stage::app nlohmann_json::nlohmann_json LABELS unit)
 endif()
 stage_add_test(sweep_placement_test SOURCES sweep_placement_test.cpp LIBS stage::app LABELS unit)
+# The depth thread's processing step (app::TerrainPipeline) on synthetic
+# frames from the traversability tests' renderer.
+stage_add_test(terrain_pipeline_test SOURCES terrain_pipeline_test.cpp LIBS stage::app LABELS unit)
+target_include_directories(terrain_pipeline_test PRIVATE ${CMAKE_SOURCE_DIR}/tests/perf/traversability)

@@ -27,17 +27,19 @@
 #include "stage/core/config.hpp"
 #include "stage/core/thread_spec.hpp"
 #include "stage/core/time.hpp"
+#include "stage/app/depth_options.hpp"
 #include "stage/app/planner_options.hpp"
 #include "stage/control/control_config.hpp"
 #include "stage/fw/firmware_config.hpp"
 #include "stage/map/map_config.hpp"
+#include "stage/traversability/options.hpp"
 #include "stage/velodyne/config.hpp"
 
 namespace stage::app {
 
 /// Reserved top-level section names, one per component (see file comment).
-inline constexpr std::array<std::string_view, 6> kComponentSections{
-    "lidar", "map", "planner", "firmware", "control", "telemetry"};
+inline constexpr std::array<std::string_view, 8> kComponentSections{
+    "lidar", "depth", "traversability", "map", "planner", "firmware", "control", "telemetry"};
 
 /// Thread names of DESIGN.md section 3, in table order. A `threads` row must
 /// name one of them.
@@ -107,6 +109,13 @@ struct AppConfig {
   /// `control:` (rt_planner/control, docs/control.md): with `firmware:`, the
   /// controller thread runs the NMPC tracker and the safety supervisor.
   std::optional<control::ControlConfig> control{};
+  /// `depth:` (drivers/depth, docs/depth.md "Sources"): with `firmware:`, the
+  /// depth thread classifies every frame into the traversability grid.
+  std::optional<DepthOptions> depth{};
+  /// `traversability:` (rt_planner/traversability, docs/traversability.md):
+  /// thresholds, grid and camera mount; defaults of the robot type when the
+  /// section is left out. Read whenever `depth:` is present.
+  traversability::TraversabilityOptions traversability{};
 
   /// Default thread table: every known thread, SCHED_OTHER, no pinning.
   static std::vector<ThreadConfig> default_threads();

@@ -1,6 +1,7 @@
 // stage_planner's components, assembled from the configuration in start order
 // (docs/architecture.md, "Threads"): fw_rx (firmware:), lidar_rx (lidar:),
-// the controller (control: with firmware:), the planner (map: with lidar:;
+// the controller (control: with firmware:), depth (depth: with firmware:),
+// the planner (map: with lidar:;
 // it takes the route mission when one is given). One function, used by
 // main.cpp and by the tests that run the product's threads in-process, so
 // that what is tested is what runs.
@@ -11,6 +12,7 @@
 
 #include "stage/app/app.hpp"
 #include "stage/app/controller_component.hpp"
+#include "stage/app/depth_component.hpp"
 #include "stage/app/firmware_component.hpp"
 #include "stage/app/lidar_component.hpp"
 #include "stage/app/log.hpp"
@@ -24,6 +26,7 @@ struct Assembly {
   FirmwareComponent* firmware = nullptr;
   LidarComponent* lidar = nullptr;
   ControllerComponent* controller = nullptr;
+  DepthComponent* depth = nullptr;
   PlannerComponent* planner = nullptr;
 };
 

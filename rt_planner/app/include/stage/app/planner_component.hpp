@@ -46,6 +46,7 @@
 
 #include "stage/app/component.hpp"
 #include "stage/app/controller_component.hpp"
+#include "stage/app/depth_component.hpp"
 #include "stage/app/firmware_component.hpp"
 #include "stage/app/lidar_component.hpp"
 #include "stage/app/link_io.hpp"
@@ -78,6 +79,11 @@ class PlannerComponent final : public Component {
   /// PlannerOptions::mission) and the controller that follows its segments
   /// (null: no controller; the mission still runs).
   void set_mission(explore::Route route, ControllerComponent* controller);
+  /// Before start(): the depth thread whose traversability grid this thread
+  /// takes (keep-latest, every pass) and reads by world position (terrain()).
+  void set_terrain(DepthComponent* depth) noexcept { depth_ = depth; }
+  /// Planner thread: the newest grid taken, or null before the first one.
+  const traversability::TraversabilityGrid* terrain() const noexcept;
 
   std::string_view name() const noexcept override { return "planner"; }
   /// Builds the world model and the mission (may throw), resumes from the
@@ -99,6 +105,7 @@ class PlannerComponent final : public Component {
     std::uint64_t iterations = 0;        ///< passes of the planner loop
     std::uint64_t mission_no_state = 0;  ///< mission updates skipped: no fresh robot state
     std::uint64_t segments_written = 0;  ///< segments (new or re-stamped) written to the controller
+    std::uint64_t terrain_grids = 0;     ///< traversability grids taken from the depth thread
   };
 
   /// What stage_planner --stats-out reports about this thread. Call after join().
@@ -151,6 +158,8 @@ class PlannerComponent final : public Component {
   Counters counters_{};
   std::optional<explore::Route> route_{};
   ControllerComponent* controller_ = nullptr;
+  DepthComponent* depth_ = nullptr;
+  core::TripleBuffer<traversability::TraversabilityGrid>* terrain_box_ = nullptr;
   ControllerFeedback feedback_{};  ///< the controller's latest (mode, reason)
   bool have_feedback_ = false;
   std::unique_ptr<explore::RouteMission> mission_;

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "stage/app/controller_component.hpp"
+#include "stage/app/depth_component.hpp"
 #include "stage/app/planner_component.hpp"
 #include "stage/velodyne/lidar_rx.hpp"
 
@@ -23,6 +24,8 @@ struct RunStatsReport {
   ControllerComponent::RunStats controller{};
   bool lidar_present = false;
   velodyne::LidarRxStats lidar{};
+  bool depth_present = false;
+  DepthComponent::RunStats depth{};
   int exit_code = 0;
 };
 
