@@ -66,5 +66,6 @@ else()
   target_include_directories(stage_sim_report SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
   target_link_libraries(stage_sim_report
     PUBLIC stage::sim stage::map nlohmann_json::nlohmann_json
+    PRIVATE stage::traversability
     PRIVATE opencv_core opencv_imgproc opencv_imgcodecs stage::options)
 endif()

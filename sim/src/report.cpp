@@ -2,6 +2,9 @@
 // (report.hpp, docs/sim_report.md).
 #include "stage/sim/report.hpp"
 
+#include "stage/traversability/grid.hpp"
+#include "stage/traversability/snapshot.hpp"
+
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -531,7 +534,37 @@ cv::Point px(const TopDownLayout& l, const Eigen::Vector3d& p) {
   return {u, v};
 }
 
-void draw_legend(cv::Mat& img, const TopDownLayout& l) {
+cv::Scalar class_bgr(std::uint8_t cls) {
+  const auto c = traversability::class_colour_bgr(static_cast<traversability::TerrainClass>(cls));
+  return {static_cast<double>(c[0]), static_cast<double>(c[1]), static_cast<double>(c[2])};
+}
+
+// The grid's known cells, half-transparent over what is drawn so far.
+void draw_terrain(cv::Mat& img, const TopDownLayout& l, const TerrainLayer& t) {
+  const int n = t.cells_per_side;
+  if (n <= 0 || t.classes.size() != static_cast<std::size_t>(n) * static_cast<std::size_t>(n)) return;
+  cv::Mat overlay = img.clone();
+  cv::Mat mask(img.rows, img.cols, CV_8UC1, cv::Scalar(0));
+  for (int row = 0; row < n; ++row) {
+    for (int col = 0; col < n; ++col) {
+      const std::uint8_t c = t.classes[static_cast<std::size_t>(row) * static_cast<std::size_t>(n) +
+                                       static_cast<std::size_t>(col)];
+      if (c == 0 || c > 4) continue;
+      const double x0 = t.min_x_m + col * t.cell_m;
+      const double y1 = t.min_y_m + (n - row) * t.cell_m;
+      const auto [u0, v0] = l.to_pixel(x0, y1);
+      const auto [u1, v1] = l.to_pixel(x0 + t.cell_m, y1 - t.cell_m);
+      const cv::Rect r(cv::Point(u0, v0), cv::Point(std::max(u1, u0 + 1), std::max(v1, v0 + 1)));
+      cv::rectangle(overlay, r, class_bgr(c), cv::FILLED);
+      cv::rectangle(mask, r, cv::Scalar(255), cv::FILLED);
+    }
+  }
+  cv::Mat blended;
+  cv::addWeighted(overlay, 0.55, img, 0.45, 0.0, blended);
+  blended.copyTo(img, mask);
+}
+
+void draw_legend(cv::Mat& img, const TopDownLayout& l, bool terrain) {
   const int x0 = l.map_x0_px + l.map_width_px + kMarginPx;
   int y = l.map_y0_px + 10;
   text(img, "legend", x0, y, kBlack, 0.55);
@@ -566,6 +599,17 @@ void draw_legend(cv::Mat& img, const TopDownLayout& l) {
   row("collision", [&](cv::Point p) {
     cv::drawMarker(img, p, bgr(colors::kCollision), cv::MARKER_CROSS, 12, 2, cv::LINE_8);
   });
+  if (terrain) {
+    const auto cls_box = [&img](std::uint8_t c) {
+      return [&img, c](cv::Point p) {
+        cv::rectangle(img, cv::Rect(p.x - 8, p.y - 6, 16, 12), class_bgr(c), cv::FILLED);
+      };
+    };
+    row("terrain flat", cls_box(1));
+    row("terrain rough", cls_box(2));
+    row("terrain step", cls_box(3));
+    row("terrain obstacle", cls_box(4));
+  }
   y += kLegendRowPx;
   if (l.follows_trajectory) {
     text(img, "slice " + fmt(kSliceLowM) + " .. " + fmt(kSliceHighM) + " m", x0, y);
@@ -598,6 +642,7 @@ void write_map_topdown_png(const TopDownInputs& in, const std::string& path) {
   cv::Mat img(l.height_px, l.width_px, CV_8UC3, bgr(colors::kBackground));
   if (in.explored != nullptr)
     draw_tree(img, l, slice, *in.explored, false, bgr(colors::kExploredFree));
+  if (in.terrain) draw_terrain(img, l, *in.terrain);
   if (in.truth != nullptr)
     draw_tree(img, l, slice, in.truth->tree(), true, bgr(colors::kTruthWall));
   if (in.explored != nullptr)
@@ -636,8 +681,36 @@ void write_map_topdown_png(const TopDownInputs& in, const std::string& path) {
     if (finite2(c))
       cv::drawMarker(img, px(l, c), bgr(colors::kCollision), cv::MARKER_CROSS, 12, 2, cv::LINE_8);
   }
-  draw_legend(img, l);
+  draw_legend(img, l, in.terrain.has_value());
   draw_scale_bar(img, l);
+  write_png(img, path);
+}
+
+void write_class_image_png(const std::vector<std::uint8_t>& classes, int width, int height,
+                           const std::string& path) {
+  if (width <= 0 || height <= 0 ||
+      classes.size() != static_cast<std::size_t>(width) * static_cast<std::size_t>(height)) {
+    throw std::runtime_error("cannot write '" + path + "': class image size does not match");
+  }
+  const int scale = std::max(1, (424 + width - 1) / width);
+  const int legend_h = 26;
+  cv::Mat img(height * scale + legend_h, std::max(width * scale, 424), CV_8UC3, bgr(colors::kBackground));
+  for (int v = 0; v < height; ++v) {
+    for (int u = 0; u < width; ++u) {
+      const std::uint8_t c = classes[static_cast<std::size_t>(v) * static_cast<std::size_t>(width) +
+                                     static_cast<std::size_t>(u)];
+      cv::rectangle(img, cv::Rect(u * scale, v * scale, scale, scale), class_bgr(c <= 4 ? c : 0),
+                    cv::FILLED);
+    }
+  }
+  const char* names[] = {"unknown", "flat", "rough", "step", "obstacle"};
+  int x = 6;
+  const int y = height * scale + 18;
+  for (std::uint8_t c = 0; c <= 4; ++c) {
+    cv::rectangle(img, cv::Rect(x, y - 11, 14, 12), class_bgr(c), cv::FILLED);
+    text(img, names[c], x + 18, y);
+    x += 84;
+  }
   write_png(img, path);
 }
 

@@ -30,6 +30,7 @@
 #include "modes.hpp"
 #include "plant.hpp"
 #include "stage/depth/udp_link.hpp"
+#include "stage/traversability/snapshot.hpp"
 #include "stage/fw/udp_tunnel.hpp"
 #include "stage/map/world_model.hpp"
 #include "stage/velodyne/pcap_writer.hpp"
@@ -342,6 +343,7 @@ RunResult run_hil(const Scenario& sc, const RunOptions& options, std::ostream& o
   const std::string stats_path = dir + "/planner_stats.json";
   const std::string log_path = dir + "/stage_planner.log";
   const std::string notify_path = dir + "/notify.sock";
+  const std::string terrain_dir = dir + "/planner_terrain";
   ::unlink(ckpt_path.c_str());
   ::unlink(stats_path.c_str());
 
@@ -374,7 +376,13 @@ RunResult run_hil(const Scenario& sc, const RunOptions& options, std::ostream& o
       "--set", "planner.resume_from_checkpoint=false",
       "--set", "planner.checkpoint_period_s=" +
                    std::to_string(static_cast<int>(core::to_seconds(sc.hil_checkpoint_period)))};
-  PlannerProcess planner(args, log_path, notify_path);
+  std::vector<std::string> planner_args = args;
+  if (sc.depth_enabled) {
+    for (std::string& a : planner_depth_overrides(sc)) planner_args.push_back(std::move(a));
+    planner_args.push_back("--set");
+    planner_args.push_back("depth.snapshot_dir=" + terrain_dir);
+  }
+  PlannerProcess planner(planner_args, log_path, notify_path);
   {
     const core::Time deadline = core::MonotonicClock::now() + core::from_seconds(30.0);
     bool ready = false;
@@ -523,6 +531,38 @@ RunResult run_hil(const Scenario& sc, const RunOptions& options, std::ostream& o
                      {"command_timeouts", bc.command_timeouts},
                      {"planner_heartbeat_losses", bc.planner_heartbeat_losses},
                      {"estop_activations", bc.estop_activations}};
+  // Depth frames: every frame sent was received by stage_planner's depth
+  // thread or counted as dropped there; its terrain snapshots join the report.
+  std::optional<sim::TerrainLayer> layer;
+  if (depth_tx) {
+    const auto ds = depth_tx->stats();
+    const nlohmann::json pd = stats.value("depth", nlohmann::json::object());
+    const std::uint64_t received = pd.value("received", std::uint64_t{0});
+    const std::uint64_t dropped = pd.value("dropped", std::uint64_t{0});
+    r.extra["depth"] = {{"frames_sent", ds.frames_sent},
+                        {"frames_rejected_by_encoder", ds.frames_rejected},
+                        {"send_errors", ds.send_errors},
+                        {"received", received},
+                        {"dropped", dropped},
+                        {"sent_equals_received_plus_dropped", ds.frames_sent == received + dropped}};
+    const nlohmann::json tg = stats.value("terrain_grid", nlohmann::json::object());
+    try {
+      const std::string cls = tg.value("class_image", std::string());
+      if (!cls.empty()) {
+        const traversability::PgmImage img = traversability::read_pgm(cls);
+        sim::write_class_image_png(img.pixels, img.width, img.height, dir + "/class_image.png");
+        r.extra["depth"]["class_images"] = {"class_image.png"};
+      }
+      const std::string grid = tg.value("grid_image", std::string());
+      if (!grid.empty()) {
+        layer = terrain_layer_from_pgm(grid, tg.value("origin_ix", 0), tg.value("origin_iy", 0),
+                                       tg.value("cell_m", 0.1));
+      }
+    } catch (const std::exception& e) {
+      out << "stage_sim: terrain snapshot: " << e.what() << std::endl;
+    }
+    r.extra["terrain_grid"] = tg;
+  }
   if (!error.empty()) r.extra["error"] = error;
   std::vector<Eigen::Vector3d> frontiers;
   const octomap::OcTree* explored = nullptr;
@@ -530,7 +570,7 @@ RunResult run_hil(const Scenario& sc, const RunOptions& options, std::ostream& o
     frontiers = frontier_centroids(*m);
     explored = &m->tree();
   }
-  rec.write(r, explored, frontiers);
+  rec.write(r, explored, frontiers, layer ? &*layer : nullptr);
   return result;
 }
 

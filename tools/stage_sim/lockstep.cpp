@@ -2,12 +2,16 @@
 #include <time.h>
 
 #include <chrono>
+#include <cstdio>
+#include <memory>
+#include <optional>
 #include <cmath>
 #include <ostream>
 
 #include "modes.hpp"
 #include "plant.hpp"
 #include "stage/app/link_io.hpp"
+#include "stage/app/terrain.hpp"
 #include "stage/control/controller_loop.hpp"
 #include "stage/core/latency_histogram.hpp"
 #include "stage/explore/route_mission.hpp"
@@ -19,6 +23,7 @@
 #include "stage/velodyne/decoder.hpp"
 #include "stage/velodyne/scan_assembler.hpp"
 #include "stage/velodyne/time_sync.hpp"
+#include "stage/traversability/snapshot.hpp"
 
 namespace stage::sim_tool {
 
@@ -82,6 +87,47 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
   // fw_rx's pose history, fed after every accepted frame as in stage_planner.
   map::PoseHistory history(cfg.planner->pose_history);
   app::PoseFeed feed(history);
+
+  // The depth thread: the simulated camera's frames through the same
+  // traversability step as stage_planner's depth thread (app::TerrainPipeline).
+  std::unique_ptr<app::TerrainPipeline> terrain;
+  std::vector<std::uint16_t> depth_buf;
+  bool depth_pending = false;
+  std::uint64_t depth_frames = 0;
+  std::size_t next_class_image = 0;
+  std::vector<std::string> class_images;
+  TerrainEventWatch terrain_events(plant.scene());
+  if (plant.depth() != nullptr && cfg.depth) {
+    terrain = std::make_unique<app::TerrainPipeline>(cfg.traversability, cfg.depth->camera);
+    depth_buf.resize(cfg.depth->camera.pixel_count());
+  }
+  const auto write_class_image = [&](const std::string& name) {
+    if (options.report_dir.empty() || !terrain || terrain->counters().processed == 0) return;
+    const cv::Mat& c = terrain->processor().class_image();
+    sim::write_class_image_png(std::vector<std::uint8_t>(c.datastart, c.dataend), c.cols, c.rows,
+                               options.report_dir + "/" + name);
+    class_images.push_back(name);
+  };
+  auto depth_step = [&](core::Time at) {
+    if (!terrain) return;
+    if (!depth_pending && plant.depth_frame_due(at) && plant.render_depth(at, depth_buf)) {
+      depth_pending = true;
+      ++depth_frames;
+    }
+    if (!depth_pending) return;
+    const app::FrameOutcome o = terrain->offer(plant.depth()->last_frame_view(depth_buf), history, at,
+                                               cfg.depth->max_pose_wait, true);
+    if (o == app::FrameOutcome::kWait) return;
+    depth_pending = false;
+    if (o == app::FrameOutcome::kProcessed) terrain_events.update(at, terrain->grid());
+    if (o == app::FrameOutcome::kProcessed && next_class_image < sc.class_images_at_s.size() &&
+        rec.sim_time_s(at) >= sc.class_images_at_s[next_class_image]) {
+      char name[64];
+      std::snprintf(name, sizeof name, "class_image_%.0fs.png", sc.class_images_at_s[next_class_image]);
+      write_class_image(name);
+      ++next_class_image;
+    }
+  };
 
   core::LatencyHistogram planner_latency;
   double planner_cpu_s = 0.0;
@@ -192,6 +238,7 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
       if (n < sim_packets.size()) break;
     }
     take_scans(now, true);  // a held sweep, once fw_rx recorded newer poses
+    depth_step(now);
     // Planner iterations without a scan still run the mission.
     if (now >= next_mission) {
       (void)planner_iteration(now, nullptr, true);
@@ -278,11 +325,33 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
   std::uint64_t link_rejected = link.counters().unknown_id;
   for (const auto& k : link.counters().kind) link_rejected += k.rejected();
   r.extra["link"] = {{"rejected", link_rejected}};
+  std::optional<sim::TerrainLayer> layer;
+  if (terrain) {
+    write_class_image("class_image.png");
+    const auto& tc = terrain->counters();
+    const auto& g = terrain->grid();
+    r.extra["depth"] = {{"frames_rendered", depth_frames},
+                        {"processed", tc.processed},
+                        {"no_pose", tc.no_pose},
+                        {"rejected", tc.rejected},
+                        {"pose_waits", tc.waits},
+                        {"class_images", class_images}};
+    r.extra["terrain_grid"] = {{"cells_per_side", g.cells_per_side()},
+                               {"cell_m", g.cell_m()},
+                               {"origin_ix", g.origin().ix},
+                               {"origin_iy", g.origin().iy},
+                               {"cells_flat", g.count(traversability::TerrainClass::kFlat)},
+                               {"cells_rough", g.count(traversability::TerrainClass::kRough)},
+                               {"cells_step", g.count(traversability::TerrainClass::kStep)},
+                               {"cells_obstacle", g.count(traversability::TerrainClass::kObstacle)}};
+    r.extra["terrain_events"] = terrain_events.to_json(rec);
+    layer = terrain_layer(g);
+  }
   r.extra["steps"] = seq;
   world.flush();
   std::vector<Eigen::Vector3d> frontiers;
   frontiers = frontier_centroids(world);
-  rec.write(r, &world.tree(), frontiers);
+  rec.write(r, &world.tree(), frontiers, layer ? &*layer : nullptr);
   return result;
 }
 

@@ -1,6 +1,8 @@
 // Run recording shared by stage_sim's modes (see run_common.hpp).
 #include "run_common.hpp"
 
+#include "stage/traversability/snapshot.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -228,8 +230,71 @@ sim::RunReport RunRecorder::make_report(core::Time now, RunOutcome outcome) cons
   return r;
 }
 
+void TerrainEventWatch::update(core::Time now, const traversability::TraversabilityGrid& grid) {
+  for (const sim::FiredEvent& f : scene_.fired()) {
+    const bool known = std::any_of(entries_.begin(), entries_.end(),
+                                   [&](const Entry& e) { return e.event == f.event; });
+    if (!f.reopened && !known) entries_.push_back(Entry{f.event, f.time, 0, std::nullopt});
+  }
+  for (Entry& e : entries_) {
+    const bool reopened = std::any_of(scene_.fired().begin(), scene_.fired().end(), [&](const sim::FiredEvent& f) {
+      return f.event == e.event && f.reopened && f.time <= now;
+    });
+    if (reopened) continue;
+    const sim::Box& b = scene_.box(e.event);
+    const traversability::CellKey lo = grid.key_of({b.min_m.x(), b.min_m.y()});
+    const traversability::CellKey hi = grid.key_of({b.max_m.x(), b.max_m.y()});
+    std::uint32_t n = 0;
+    for (std::int32_t iy = lo.iy; iy <= hi.iy; ++iy) {
+      for (std::int32_t ix = lo.ix; ix <= hi.ix; ++ix) {
+        const traversability::CellState* cell = grid.cell({ix, iy});
+        if (cell != nullptr && cell->cls == traversability::TerrainClass::kObstacle && cell->frame != 0) ++n;
+      }
+    }
+    e.max_cells = std::max(e.max_cells, n);
+    if (n > 0 && !e.first) e.first = now;
+  }
+}
+
+nlohmann::json TerrainEventWatch::to_json(const RunRecorder& rec) const {
+  nlohmann::json a = nlohmann::json::array();
+  for (const Entry& e : entries_) {
+    nlohmann::json j = {{"name", scene_.events()[e.event].name},
+                        {"fired_t_s", rec.sim_time_s(e.fired)},
+                        {"obstacle_cells_max", e.max_cells}};
+    j["obstacle_seen_after_s"] = e.first ? nlohmann::json(core::to_seconds(*e.first - e.fired)) : nlohmann::json();
+    a.push_back(std::move(j));
+  }
+  return a;
+}
+
+sim::TerrainLayer terrain_layer(const traversability::TraversabilityGrid& grid) {
+  const cv::Mat img = traversability::grid_class_image(grid);
+  sim::TerrainLayer t;
+  t.cells_per_side = img.cols;
+  t.classes.assign(img.datastart, img.dataend);
+  t.cell_m = grid.cell_m();
+  t.min_x_m = grid.origin().ix * grid.cell_m();
+  t.min_y_m = grid.origin().iy * grid.cell_m();
+  return t;
+}
+
+sim::TerrainLayer terrain_layer_from_pgm(const std::string& path, std::int32_t origin_ix,
+                                         std::int32_t origin_iy, double cell_m) {
+  traversability::PgmImage img = traversability::read_pgm(path);
+  if (img.width != img.height) throw std::runtime_error(path + ": the grid picture is not square");
+  sim::TerrainLayer t;
+  t.cells_per_side = img.width;
+  t.classes = std::move(img.pixels);
+  t.cell_m = cell_m;
+  t.min_x_m = origin_ix * cell_m;
+  t.min_y_m = origin_iy * cell_m;
+  return t;
+}
+
 void RunRecorder::write(const sim::RunReport& report, const octomap::OcTree* explored,
-                        const std::vector<Eigen::Vector3d>& frontiers) const {
+                        const std::vector<Eigen::Vector3d>& frontiers,
+                        const sim::TerrainLayer* terrain) const {
   if (options_.report_dir.empty()) return;
   make_dirs(options_.report_dir);
   sim::write_report_json(report, options_.report_dir + "/report.json");
@@ -241,6 +306,7 @@ void RunRecorder::write(const sim::RunReport& report, const octomap::OcTree* exp
   in.route_waypoints = plant_.route().waypoints_m;
   in.frontiers = frontiers;
   for (const auto& c : plant_.robot().collisions()) in.collisions.push_back(c.position_m);
+  if (terrain != nullptr) in.terrain = *terrain;
   sim::write_map_topdown_png(in, options_.report_dir + "/map_topdown.png");
   sim::write_explored_volume_png(report.series, options_.report_dir + "/explored_volume.png",
                                  report.reachable_volume_m3);

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "plant.hpp"
+#include "stage/traversability/grid.hpp"
 #include "scenario.hpp"
 #include "stage/map/world_model.hpp"
 #include "stage/sim/coverage.hpp"
@@ -61,7 +62,8 @@ class RunRecorder {
   sim::RunReport make_report(core::Time now, RunOutcome outcome) const;
   /// Writes report.json and both pictures into options.report_dir.
   void write(const sim::RunReport& report, const octomap::OcTree* explored,
-             const std::vector<Eigen::Vector3d>& frontiers) const;
+             const std::vector<Eigen::Vector3d>& frontiers,
+             const sim::TerrainLayer* terrain = nullptr) const;
 
  private:
   // One per scene change (and one per re-open), from the start: the map is
@@ -99,6 +101,37 @@ class RunRecorder {
 /// The centroids of the map's frontier clusters (the picture draws these,
 /// not every frontier voxel).
 std::vector<Eigen::Vector3d> frontier_centroids(const map::WorldModel& world);
+
+/// What the traversability grid shows of each scene change
+/// (docs/simulator.md "Depth and terrain"): after an event fired (and until
+/// it is re-opened), every grid update counts the obstacle cells inside the
+/// event's box (x, y); the first
+/// time any is seen and the largest count go to report.json
+/// (`terrain_events`).
+class TerrainEventWatch {
+ public:
+  explicit TerrainEventWatch(const sim::SceneTimeline& scene) : scene_(scene) {}
+  void update(core::Time now, const traversability::TraversabilityGrid& grid);
+  /// [{name, fired_t_s, obstacle_cells_max, obstacle_seen_after_s (null: never)}]
+  nlohmann::json to_json(const RunRecorder& rec) const;
+
+ private:
+  struct Entry {
+    std::size_t event = 0;
+    core::Time fired{};
+    std::uint32_t max_cells = 0;
+    std::optional<core::Time> first{};
+  };
+  const sim::SceneTimeline& scene_;
+  std::vector<Entry> entries_;
+};
+
+/// The traversability grid as a layer of map_topdown.png.
+sim::TerrainLayer terrain_layer(const traversability::TraversabilityGrid& grid);
+/// The same from stage_planner's terrain_grid.pgm and the window's lower-left
+/// world cell (its run statistics' `terrain_grid`). Throws std::runtime_error.
+sim::TerrainLayer terrain_layer_from_pgm(const std::string& path, std::int32_t origin_ix,
+                                         std::int32_t origin_iy, double cell_m);
 
 /// Folder creation for the report (mkdir -p); throws std::runtime_error.
 void make_dirs(const std::string& dir);

@@ -1,6 +1,8 @@
 // stage_sim scenario loader (docs/simulator.md "Scenarios").
 #include "scenario.hpp"
 
+#include <cstdio>
+
 #include <cmath>
 #include <filesystem>
 #include <stdexcept>
@@ -109,6 +111,7 @@ Scenario load_scenario(const std::string& path) {
     d.get("port", s.depth_port, Range<std::uint16_t>{1, 65535});
     app::read_config(d.child("mount"), s.depth_mount);
     sim::read_config(d.child("camera"), s.depth);
+    d.get("class_images_at_s", s.class_images_at_s);
     Node& rm = root.child("robot_model");
     if (s.robot == RobotKind::kLegged) {
       sim::read_config(rm, s.legged);
@@ -132,8 +135,56 @@ Scenario load_scenario(const std::string& path) {
                        s.planner_config + " robot.type is " +
                        std::string(app::to_string(p.robot.type)));
   }
+  if (s.depth_enabled && !p.depth) {
+    problems.push_back(path + ": depth.enabled needs a depth: section in " + s.planner_config);
+  }
   if (!problems.empty()) throw core::config::ConfigError(problems);
+  if (s.depth_enabled) {
+    app::DepthOptions& d = *s.planner.depth;
+    d.camera = s.depth.intrinsics;
+    d.link.port = s.depth_port;
+    traversability::TraversabilityOptions& t = s.planner.traversability;
+    t.mount_x_m = s.depth_mount.x_m;
+    t.mount_y_m = s.depth_mount.y_m;
+    t.mount_z_m = s.depth_mount.z_m;
+    t.mount_roll_deg = s.depth_mount.roll_deg;
+    t.mount_pitch_deg = s.depth_mount.pitch_deg;
+    t.mount_yaw_deg = s.depth_mount.yaw_deg;
+  }
   return s;
+}
+
+std::vector<std::string> planner_depth_overrides(const Scenario& s) {
+  std::vector<std::string> args;
+  if (!s.depth_enabled || !s.planner.depth) return args;
+  const auto num = [](double v) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.17g", v);
+    return std::string(buf);
+  };
+  const auto set = [&args](const std::string& key, const std::string& value) {
+    args.push_back("--set");
+    args.push_back(key + "=" + value);
+  };
+  const depth::DepthIntrinsics& k = s.planner.depth->camera;
+  set("depth.camera.width", std::to_string(k.width));
+  set("depth.camera.height", std::to_string(k.height));
+  set("depth.camera.fx", num(k.fx));
+  set("depth.camera.fy", num(k.fy));
+  set("depth.camera.cx", num(k.cx));
+  set("depth.camera.cy", num(k.cy));
+  set("depth.camera.min_range_m", num(k.min_range_m));
+  set("depth.camera.max_range_m", num(k.max_range_m));
+  set("depth.camera.depth_unit_m", num(k.depth_unit_m));
+  set("depth.link.port", std::to_string(s.planner.depth->link.port));
+  const traversability::TraversabilityOptions& t = s.planner.traversability;
+  set("traversability.mount_x_m", num(t.mount_x_m));
+  set("traversability.mount_y_m", num(t.mount_y_m));
+  set("traversability.mount_z_m", num(t.mount_z_m));
+  set("traversability.mount_roll_deg", num(t.mount_roll_deg));
+  set("traversability.mount_pitch_deg", num(t.mount_pitch_deg));
+  set("traversability.mount_yaw_deg", num(t.mount_yaw_deg));
+  return args;
 }
 
 }  // namespace stage::sim_tool

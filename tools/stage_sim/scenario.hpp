@@ -62,6 +62,9 @@ struct Scenario {
   std::uint16_t depth_port = 9750;  ///< docs/depth.md: the depth link's default
   /// The camera on the robot base (x forward, y left, z up; pitch > 0 looks down).
   app::PoseOptions depth_mount{.x_m = 0.3, .z_m = 0.45, .pitch_deg = 20.0};
+  /// lockstep: the class image of the first frame classified at or after
+  /// each of these sim times [s] is written as class_image_<t>s.png.
+  std::vector<double> class_images_at_s;
   sim::LeggedOptions legged{};
   sim::AerialOptions aerial{};
   sim::BaseFirmwareSimOptions base{};
@@ -76,6 +79,13 @@ struct Scenario {
 };
 
 std::string_view to_string(RobotKind kind) noexcept;
+
+/// The simulated camera is the robot's camera: with depth.enabled, the
+/// profile's depth.camera (intrinsics), depth.link.port and the
+/// traversability mount are the scenario's (load_scenario applies them to
+/// `planner`; docs/simulator.md "Depth and terrain"). The same as
+/// stage_planner --set arguments, for hil.
+std::vector<std::string> planner_depth_overrides(const Scenario& s);
 
 /// Loads and validates the scenario and the planner profile it names.
 /// Relative paths in the file are relative to the file's folder. Throws

@@ -4,7 +4,7 @@ if(NOT TARGET stage::sim_run)
   return()
 endif()
 stage_add_test(sim_tool_test
-  SOURCES scenario_test.cpp route_builder_test.cpp lockstep_test.cpp
+  SOURCES scenario_test.cpp route_builder_test.cpp lockstep_test.cpp terrain_frame_test.cpp
   LIBS stage::sim_run
   LABELS unit
   TIMEOUT 600)

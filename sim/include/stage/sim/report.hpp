@@ -98,6 +98,19 @@ void write_report_json(const RunReport& report, const std::string& path);
 /// naming the path (and the key) for a missing, malformed or mistyped file.
 RunReport read_report_json(const std::string& path);
 
+/// A traversability grid to draw on the top-down picture
+/// (docs/traversability.md "Classes": TerrainClass values, the class
+/// palette). classes: cells_per_side^2 values, row 0 = the northern edge
+/// (largest y), column 0 = the western edge (min_x_m), as
+/// traversability::grid_class_image gives them.
+struct TerrainLayer {
+  std::vector<std::uint8_t> classes;
+  int cells_per_side = 0;
+  double min_x_m = 0.0;  ///< world x of the western edge [m]
+  double min_y_m = 0.0;  ///< world y of the southern edge [m]
+  double cell_m = 0.1;
+};
+
 /// Inputs of the top-down map picture. Points are world-frame [m].
 struct TopDownInputs {
   const World* truth = nullptr;               ///< ground truth (nullable: not drawn)
@@ -117,6 +130,9 @@ struct TopDownInputs {
   /// centre +-0.5 m.
   std::optional<std::pair<double, double>> z_range_m;
   double px_per_m = 10.0;  ///< scale; lowered so that no image side exceeds kMaxImageSidePx
+  /// The traversability grid at the end of the run, drawn half-transparent
+  /// under the walls (unknown cells are not drawn).
+  std::optional<TerrainLayer> terrain;
 };
 
 /// Largest side of the top-down picture [px].
@@ -178,6 +194,13 @@ inline constexpr Bgr kReachableLine{0, 0, 200};        ///< reachable volume (re
 /// circles, frontiers yellow dots, collisions black crosses, a legend and a
 /// scale bar. Throws std::runtime_error naming the path when writing fails.
 void write_map_topdown_png(const TopDownInputs& in, const std::string& path);
+
+/// Writes a class image (TerrainClass values, width x height, row-major) as a
+/// colour PNG in the class palette with a legend, scaled up to at least
+/// 424 px wide. Throws std::runtime_error naming the path when writing fails
+/// or the sizes do not match.
+void write_class_image_png(const std::vector<std::uint8_t>& classes, int width, int height,
+                           const std::string& path);
 
 /// Size of explored_volume.png [px].
 inline constexpr int kVolumePlotWidthPx = 900;

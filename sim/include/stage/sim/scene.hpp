@@ -75,6 +75,8 @@ class SceneTimeline {
 
   const std::vector<FiredEvent>& fired() const noexcept { return fired_; }
   const std::vector<SceneEventSpec>& events() const noexcept { return events_; }
+  /// The box event i edits (a rockfall's box, a closed region's resolved box).
+  const Box& box(std::size_t i) const noexcept { return boxes_[i]; }
   /// True once event i has been applied (and not re-opened).
   bool active(std::size_t i) const noexcept { return state_[i].applied && !state_[i].reopened; }
   /// Edits that failed (out of memory in the tree), counted.
