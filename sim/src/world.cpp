@@ -370,13 +370,11 @@ double World::reachable_free_volume_m3(const Eigen::Vector3d& start, const Box& 
          kVolumeCellM * kVolumeCellM * kVolumeCellM;
 }
 
-std::vector<Eigen::Vector3i> World::reachable_volume_cells(const Eigen::Vector3d& start,
-                                                           const Box& bounds,
-                                                           Eigen::Vector3d* used_start) const {
-  std::vector<Eigen::Vector3i> reached_cells;
+ReachableVoxels World::reachable_voxels(const Eigen::Vector3d& start, const Box& bounds) const {
+  ReachableVoxels out;
   // 1. Occupancy of the fine voxels inside the bounds, as a dense bitset.
   const Eigen::Vector3d extent = bounds.max_m - bounds.min_m;
-  if ((extent.array() <= 0.0).any()) return reached_cells;
+  if ((extent.array() <= 0.0).any()) return out;
   octomap::OcTreeKey k_lo;
   octomap::OcTreeKey k_hi;
   if (!tree_->coordToKeyChecked(to_point(bounds.min_m), k_lo) ||
@@ -390,8 +388,13 @@ std::vector<Eigen::Vector3i> World::reachable_volume_cells(const Eigen::Vector3d
   if (total > 2'000'000'000LL) {  // two bitsets of 250 MB
     throw std::runtime_error("world: bounds too large for the volume flood fill");
   }
+  out.key_lo = k_lo;
+  out.dims[0] = nx;
+  out.dims[1] = ny;
+  out.dims[2] = nz;
   std::vector<bool> blocked(static_cast<std::size_t>(total), false);
-  std::vector<bool> seen(static_cast<std::size_t>(total), false);
+  std::vector<bool>& seen = out.reached;
+  seen.assign(static_cast<std::size_t>(total), false);
   auto index = [&](std::int64_t i, std::int64_t j, std::int64_t k) {
     return static_cast<std::size_t>((k * ny + j) * nx + i);
   };
@@ -432,29 +435,66 @@ std::vector<Eigen::Vector3i> World::reachable_volume_cells(const Eigen::Vector3d
       break;
     }
   }
-  if (s[0] < 0) return reached_cells;
+  if (s[0] < 0) return out;
   const octomap::OcTreeKey start_key(static_cast<octomap::key_type>(s[0] + k_lo[0]),
                                      static_cast<octomap::key_type>(s[1] + k_lo[1]),
                                      static_cast<octomap::key_type>(s[2] + k_lo[2]));
-  if (used_start != nullptr) {
-    const octomap::point3d c = tree_->keyToCoord(start_key);
-    *used_start = Eigen::Vector3d(c.x(), c.y(), c.z());
-  }
-  // 3. 6-connected flood fill of free voxels; every reached voxel marks the
-  //    kVolumeCellM cell (aligned to bounds.min) holding its centre.
-  const auto cx = static_cast<std::int64_t>(std::ceil(extent.x() / kVolumeCellM)) + 1;
-  const auto cy = static_cast<std::int64_t>(std::ceil(extent.y() / kVolumeCellM)) + 1;
-  const auto cz = static_cast<std::int64_t>(std::ceil(extent.z() / kVolumeCellM)) + 1;
-  std::vector<bool> cell(static_cast<std::size_t>(cx * cy * cz), false);
-  const octomap::point3d origin = tree_->keyToCoord(k_lo);
-  const Eigen::Vector3d o(origin.x(), origin.y(), origin.z());
-  std::vector<std::size_t> queue;
+  const octomap::point3d c = tree_->keyToCoord(start_key);
+  out.start_m = Eigen::Vector3d(c.x(), c.y(), c.z());
+  out.has_start = true;
+  // 3. 6-connected flood fill of free voxels.
+  std::vector<std::size_t>& queue = out.order;
   queue.push_back(index(s[0], s[1], s[2]));
   seen[queue.back()] = true;
   std::size_t head = 0;
   const std::int64_t plane = nx * ny;
   while (head < queue.size()) {
     const auto id = static_cast<std::int64_t>(queue[head++]);
+    const std::int64_t k = id / plane;
+    const std::int64_t j = (id % plane) / nx;
+    const std::int64_t i = id % nx;
+    const std::int64_t nb[6][3] = {{i - 1, j, k}, {i + 1, j, k}, {i, j - 1, k},
+                                   {i, j + 1, k}, {i, j, k - 1}, {i, j, k + 1}};
+    for (const auto& n : nb) {
+      if (n[0] < 0 || n[1] < 0 || n[2] < 0 || n[0] >= nx || n[1] >= ny || n[2] >= nz) continue;
+      const std::size_t nid = index(n[0], n[1], n[2]);
+      if (seen[nid] || blocked[nid]) continue;
+      seen[nid] = true;
+      queue.push_back(nid);
+    }
+  }
+  return out;
+}
+
+bool ReachableVoxels::contains(const octomap::OcTreeKey& key) const noexcept {
+  std::int64_t g[3];
+  for (int a = 0; a < 3; ++a) {
+    g[a] = std::int64_t{key[static_cast<unsigned>(a)]} - key_lo[static_cast<unsigned>(a)];
+    if (g[a] < 0 || g[a] >= dims[a]) return false;
+  }
+  return reached[static_cast<std::size_t>((g[2] * dims[1] + g[1]) * dims[0] + g[0])];
+}
+
+std::vector<Eigen::Vector3i> World::reachable_volume_cells(const Eigen::Vector3d& start,
+                                                           const Box& bounds,
+                                                           Eigen::Vector3d* used_start) const {
+  std::vector<Eigen::Vector3i> reached_cells;
+  const ReachableVoxels voxels = reachable_voxels(start, bounds);
+  if (!voxels.has_start) return reached_cells;
+  if (used_start != nullptr) *used_start = voxels.start_m;
+  // Every reached voxel marks the kVolumeCellM cell (aligned to bounds.min)
+  // holding its centre.
+  const Eigen::Vector3d extent = bounds.max_m - bounds.min_m;
+  const auto cx = static_cast<std::int64_t>(std::ceil(extent.x() / kVolumeCellM)) + 1;
+  const auto cy = static_cast<std::int64_t>(std::ceil(extent.y() / kVolumeCellM)) + 1;
+  const auto cz = static_cast<std::int64_t>(std::ceil(extent.z() / kVolumeCellM)) + 1;
+  std::vector<bool> cell(static_cast<std::size_t>(cx * cy * cz), false);
+  const octomap::point3d origin = tree_->keyToCoord(voxels.key_lo);
+  const Eigen::Vector3d o(origin.x(), origin.y(), origin.z());
+  const std::int64_t nx = voxels.dims[0];
+  const std::int64_t plane = nx * voxels.dims[1];
+  for (const std::size_t id_u : voxels.order) {
+    const auto id = static_cast<std::int64_t>(id_u);
     const std::int64_t k = id / plane;
     const std::int64_t j = (id % plane) / nx;
     const std::int64_t i = id % nx;
@@ -469,15 +509,6 @@ std::vector<Eigen::Vector3i> World::reachable_volume_cells(const Eigen::Vector3d
     if (!cell[cid]) {
       cell[cid] = true;
       reached_cells.emplace_back(static_cast<int>(ci), static_cast<int>(cj), static_cast<int>(ck));
-    }
-    const std::int64_t nb[6][3] = {{i - 1, j, k}, {i + 1, j, k}, {i, j - 1, k},
-                                   {i, j + 1, k}, {i, j, k - 1}, {i, j, k + 1}};
-    for (const auto& n : nb) {
-      if (n[0] < 0 || n[1] < 0 || n[2] < 0 || n[0] >= nx || n[1] >= ny || n[2] >= nz) continue;
-      const std::size_t nid = index(n[0], n[1], n[2]);
-      if (seen[nid] || blocked[nid]) continue;
-      seen[nid] = true;
-      queue.push_back(nid);
     }
   }
   return reached_cells;

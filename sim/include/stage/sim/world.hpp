@@ -77,6 +77,20 @@ struct WorldInfo {
   Eigen::Vector3d flood_start_m = Eigen::Vector3d::Zero();
 };
 
+/// The free voxels a 6-connected flood fill reaches (World::reachable_voxels):
+/// a dense grid over the world keys of a box, index (i, j, k) is the voxel
+/// of key key_lo + (i, j, k), flattened as (k * dims[1] + j) * dims[0] + i.
+struct ReachableVoxels {
+  octomap::OcTreeKey key_lo{0, 0, 0};
+  std::int64_t dims[3] = {0, 0, 0};
+  std::vector<bool> reached;       ///< one flag per grid voxel
+  std::vector<std::size_t> order;  ///< the reached voxels' indices, in fill order
+  Eigen::Vector3d start_m = Eigen::Vector3d::Zero();  ///< voxel centre the fill started from
+  bool has_start = false;          ///< false: no free start voxel, nothing reached
+  /// True when the voxel of `key` was reached (false outside the grid).
+  bool contains(const octomap::OcTreeKey& key) const noexcept;
+};
+
 /// Edge of the coarse cells the reachable free volume is counted on [m]
 /// (as the CMU exploration environment counts explored volume).
 inline constexpr double kVolumeCellM = 0.5;
@@ -156,6 +170,10 @@ class World {
   /// Used by the run reports' coverage (sim/coverage.hpp). Not real-time safe.
   std::vector<Eigen::Vector3i> reachable_volume_cells(const Eigen::Vector3d& start, const Box& bounds,
                                                       Eigen::Vector3d* used_start = nullptr) const;
+  /// The fill behind both (same arguments): the reached voxels at the
+  /// world's resolution, on a grid over the world keys of `bounds` (used by
+  /// the run reports' map accuracy, docs/sim_report.md). Not real-time safe.
+  ReachableVoxels reachable_voxels(const Eigen::Vector3d& start, const Box& bounds) const;
   /// Size, bounds, resolution and reachable volume (from the start pose, or
   /// from the bounds' centre without one).
   WorldInfo info() const;
