@@ -19,11 +19,12 @@
 namespace stage::sim {
 namespace {
 
-constexpr std::array<std::string_view, 16> kStandardKeys = {
+constexpr std::array<std::string_view, 17> kStandardKeys = {
     "format_version",      "scenario",      "mode",       "seed",
     "sim_time_s",          "mission_state", "coverage",   "explored_volume_m3",
     "reachable_volume_m3", "distance_m",    "collisions", "collision_count",
-    "planner_latency_ms",  "planner_cpu_s", "events",     "series"};
+    "planner_latency_ms",  "planner_cpu_s", "events",     "series",
+    "map_accuracy"};
 constexpr int kFormatVersion = 1;
 
 bool is_standard_key(const std::string& key) {
@@ -71,6 +72,28 @@ const nlohmann::json& get_object(const nlohmann::json& v, const std::string& whe
   if (!v.is_object()) bad_key(where, "must be an object");
   return v;
 }
+
+std::size_t get_count(const nlohmann::json& j, const std::string& key, const std::string& where) {
+  const nlohmann::json& v = member(j, key, where);
+  if (!v.is_number_unsigned()) bad_key(where + key, "must be a non-negative integer");
+  return v.get<std::size_t>();
+}
+
+// The counts of MapAccuracy with their report.json keys (docs/sim_report.md
+// "Map accuracy"); the shares are derived from them.
+constexpr std::array<std::pair<std::string_view, std::size_t MapAccuracy::*>, 11> kAccuracyCounts = {{
+    {"free_voxels", &MapAccuracy::free_voxels},
+    {"false_free_voxels", &MapAccuracy::false_free_voxels},
+    {"unreachable_free_voxels", &MapAccuracy::unreachable_free_voxels},
+    {"outside_bounds_free_voxels", &MapAccuracy::outside_bounds_free_voxels},
+    {"occupied_voxels", &MapAccuracy::occupied_voxels},
+    {"false_occupied_voxels", &MapAccuracy::false_occupied_voxels},
+    {"surface_voxels", &MapAccuracy::surface_voxels},
+    {"surface_occupied_voxels", &MapAccuracy::surface_occupied_voxels},
+    {"surface_free_voxels", &MapAccuracy::surface_free_voxels},
+    {"surface_partial_voxels", &MapAccuracy::surface_partial_voxels},
+    {"surface_unknown_voxels", &MapAccuracy::surface_unknown_voxels},
+}};
 
 // --- files -----------------------------------------------------------------
 
@@ -247,6 +270,18 @@ nlohmann::json to_json(const RunReport& r) {
                       {"distance_m", num(s.distance_m)}});
   }
   j["series"] = std::move(series);
+  if (r.map_accuracy) {
+    const MapAccuracy& a = *r.map_accuracy;
+    nlohmann::json acc = {{"map_voxel_m", num(a.map_voxel_m)},
+                          {"truth_voxel_m", num(a.truth_voxel_m)},
+                          {"false_free_share", num(a.false_free_share())},
+                          {"unreachable_free_share", num(a.unreachable_free_share())},
+                          {"false_occupied_share", num(a.false_occupied_share())},
+                          {"surface_free_share", num(a.surface_free_share())},
+                          {"surface_occupied_share", num(a.surface_occupied_share())}};
+    for (const auto& [key, field] : kAccuracyCounts) acc[std::string(key)] = a.*field;
+    j["map_accuracy"] = std::move(acc);
+  }
   if (!r.extra.is_null()) {
     if (!r.extra.is_object()) throw std::invalid_argument("report: extra must be a JSON object");
     for (auto it = r.extra.begin(); it != r.extra.end(); ++it) {
@@ -312,6 +347,16 @@ RunReport from_json(const nlohmann::json& j) {
     row.coverage = get_number(s, "coverage", "series[].");
     row.distance_m = get_number(s, "distance_m", "series[].");
     r.series.push_back(row);
+  }
+  if (const auto it = j.find("map_accuracy"); it != j.end()) {
+    const nlohmann::json& acc = get_object(*it, "map_accuracy");
+    MapAccuracy a;
+    a.map_voxel_m = get_number(acc, "map_voxel_m", "map_accuracy.");
+    a.truth_voxel_m = get_number(acc, "truth_voxel_m", "map_accuracy.");
+    for (const auto& [key, field] : kAccuracyCounts) {
+      a.*field = get_count(acc, std::string(key), "map_accuracy.");
+    }
+    r.map_accuracy = a;
   }
   r.extra = nlohmann::json::object();
   for (auto it = j.begin(); it != j.end(); ++it) {

@@ -119,6 +119,11 @@ int main(int argc, char** argv) {
               << r.report.collisions.size() << ", planner latency p50/p99/max "
               << r.report.planner_latency_ms.p50 << "/" << r.report.planner_latency_ms.p99 << "/"
               << r.report.planner_latency_ms.max << " ms";
+    if (const auto& a = r.report.map_accuracy) {
+      std::cout << ", map false free " << 100.0 * a->false_free_share() << " %, unreachable free "
+                << 100.0 * a->unreachable_free_share() << " %, walls mapped free "
+                << 100.0 * a->surface_free_share() << " %";
+    }
     if (!opt.report_dir.empty()) std::cout << ", report in " << opt.report_dir;
     std::cout << std::endl;
     return r.outcome == RunOutcome::kComplete ? 0 : 1;

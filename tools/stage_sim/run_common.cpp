@@ -58,6 +58,7 @@ RunRecorder::RunRecorder(const Scenario& scenario, Plant& plant, std::string mod
       start_(start),
       out_(progress_out),
       coverage_(plant.world(), plant.start_pose().position_m, plant.world().effective_bounds()),
+      accuracy_(plant.world(), plant.start_pose().position_m, plant.world().effective_bounds()),
       next_series_(start),
       next_progress_(start) {
   const auto& specs = plant.scene().events();
@@ -228,8 +229,9 @@ sim::RunReport RunRecorder::make_report(core::Time now, RunOutcome outcome) cons
   return r;
 }
 
-void RunRecorder::write(const sim::RunReport& report, const octomap::OcTree* explored,
+void RunRecorder::write(sim::RunReport& report, const octomap::OcTree* explored,
                         const std::vector<Eigen::Vector3d>& frontiers) const {
+  if (explored != nullptr) report.map_accuracy = accuracy_.measure(*explored);
   if (options_.report_dir.empty()) return;
   make_dirs(options_.report_dir);
   sim::write_report_json(report, options_.report_dir + "/report.json");

@@ -14,6 +14,7 @@
 #include "scenario.hpp"
 #include "stage/map/world_model.hpp"
 #include "stage/sim/coverage.hpp"
+#include "stage/sim/map_accuracy.hpp"
 #include "stage/sim/report.hpp"
 
 namespace stage::sim_tool {
@@ -59,8 +60,10 @@ class RunRecorder {
 
   /// The report's common part; the caller adds planner figures and extras.
   sim::RunReport make_report(core::Time now, RunOutcome outcome) const;
-  /// Writes report.json and both pictures into options.report_dir.
-  void write(const sim::RunReport& report, const octomap::OcTree* explored,
+  /// Compares `explored` (the final map; nullable) with the ground truth
+  /// into report.map_accuracy (docs/sim_report.md "Map accuracy"), then
+  /// writes report.json and both pictures into options.report_dir.
+  void write(sim::RunReport& report, const octomap::OcTree* explored,
              const std::vector<Eigen::Vector3d>& frontiers) const;
 
  private:
@@ -88,6 +91,7 @@ class RunRecorder {
   core::Time start_;
   std::ostream& out_;
   sim::CoverageCounter coverage_;
+  sim::MapAccuracyCounter accuracy_;  // the reachable space at the start
   sim::CoverageSample latest_{};
   std::vector<sim::SeriesRow> series_;
   std::vector<Watch> watches_;

@@ -22,10 +22,10 @@ else()
   stage_add_test(sim_base_firmware_test SOURCES base_firmware_sim_test.cpp
                  LIBS stage::sim LABELS unit)
 endif()
-# Run report (report.json, the two pictures) and coverage; OpenCV reads the
+# Run report (report.json, the two pictures), coverage and map accuracy; OpenCV reads the
 # pictures back.
 if(TARGET stage::sim_report)
-  stage_add_test(sim_report_test SOURCES coverage_test.cpp report_test.cpp
+  stage_add_test(sim_report_test SOURCES coverage_test.cpp map_accuracy_test.cpp report_test.cpp
                  LIBS stage::sim_report stage::map opencv_core opencv_imgcodecs LABELS unit)
 endif()
 # Depth camera simulator (D455 model, noise statistics, wire round trip;

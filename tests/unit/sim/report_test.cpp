@@ -46,6 +46,21 @@ RunReport sample_report() {
   for (int i = 0; i <= 5; ++i) {
     r.series.push_back({static_cast<double>(i), 10.0 * i, 0.1 * i, 2.0 * i});
   }
+  MapAccuracy a;
+  a.map_voxel_m = 0.2;
+  a.truth_voxel_m = 0.1;
+  a.free_voxels = 1000;
+  a.false_free_voxels = 5;
+  a.unreachable_free_voxels = 2;
+  a.outside_bounds_free_voxels = 1;
+  a.occupied_voxels = 300;
+  a.false_occupied_voxels = 30;
+  a.surface_voxels = 400;
+  a.surface_occupied_voxels = 350;
+  a.surface_free_voxels = 4;
+  a.surface_partial_voxels = 6;
+  a.surface_unknown_voxels = 40;
+  r.map_accuracy = a;
   r.extra = {{"counters", {{"lidar_packets", 1000}, {"dropped", 0}}},
              {"config_file", "corridor_door.yaml"}};
   return r;
@@ -100,6 +115,10 @@ TEST(SimReport, JsonHasEveryRequiredKeyWithTheRightType) {
   for (const char* k : {"t_s", "explored_volume_m3", "coverage", "distance_m"}) {
     EXPECT_TRUE(j.at("series")[3].at(k).is_number()) << k;
   }
+  ASSERT_TRUE(j.at("map_accuracy").is_object());
+  EXPECT_DOUBLE_EQ(j.at("map_accuracy").at("false_free_share").get<double>(), 0.005);
+  EXPECT_DOUBLE_EQ(j.at("map_accuracy").at("surface_free_share").get<double>(), 0.01);
+  EXPECT_EQ(j.at("map_accuracy").at("surface_voxels").get<int>(), 400);
   // extra is merged at the top level.
   EXPECT_EQ(j.at("counters").at("lidar_packets").get<int>(), 1000);
   EXPECT_EQ(j.at("config_file").get<std::string>(), "corridor_door.yaml");
@@ -140,6 +159,16 @@ TEST(SimReport, JsonRoundTripKeepsEveryField) {
   EXPECT_DOUBLE_EQ(b.series[4].coverage, 0.4);
   EXPECT_DOUBLE_EQ(b.series[4].distance_m, 8.0);
   EXPECT_EQ(b.extra, r.extra);
+  ASSERT_TRUE(b.map_accuracy.has_value());
+  EXPECT_DOUBLE_EQ(b.map_accuracy->truth_voxel_m, 0.1);
+  EXPECT_EQ(b.map_accuracy->false_free_voxels, 5U);
+  EXPECT_EQ(b.map_accuracy->false_occupied_voxels, 30U);
+  EXPECT_EQ(b.map_accuracy->surface_unknown_voxels, 40U);
+  // A report without a map has no map_accuracy key, and reads back so.
+  RunReport no_map = r;
+  no_map.map_accuracy.reset();
+  EXPECT_FALSE(to_json(no_map).contains("map_accuracy"));
+  EXPECT_FALSE(from_json(to_json(no_map)).map_accuracy.has_value());
 }
 
 TEST(SimReport, NonFiniteNumbersAreWrittenAsNullAndReadAsNaN) {

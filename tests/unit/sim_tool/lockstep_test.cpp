@@ -3,7 +3,8 @@
 // simulated clock. A short corridor_door run: the route is completed through
 // the real controller, the map built from the simulated packets explores the
 // corridor, the door closes behind the robot and the map shows it; two runs
-// with the same seed give the same report (timing figures aside).
+// with the same seed give the same report (timing figures aside); the map
+// has nothing free behind the walls.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -79,6 +80,17 @@ TEST(Lockstep, ShortCorridorRunCompletesTheRouteAndMapsTheClosedDoor) {
   EXPECT_GT(r.report.extra["planner"]["scans_integrated"].get<std::uint64_t>(), 50U);
   EXPECT_EQ(r.report.extra["lidar"]["decode_errors"].get<std::uint64_t>(), 0U);
   EXPECT_EQ(r.report.extra["base"]["frames_rejected"].get<std::uint64_t>(), 0U);
+  // Map accuracy (docs/sim_report.md "Map accuracy"): nothing free behind
+  // a wall (no ray can have crossed one), and of the free voxels only the
+  // door's corridor face (stale after the door closed) and grazing-ray
+  // corners are solid.
+  ASSERT_TRUE(r.report.map_accuracy.has_value());
+  const sim::MapAccuracy& acc = *r.report.map_accuracy;
+  EXPECT_GT(acc.free_voxels, 1000U);
+  EXPECT_EQ(acc.unreachable_free_voxels, 0U);
+  EXPECT_LT(acc.false_free_share(), 0.01);
+  EXPECT_LT(acc.surface_free_share(), 0.02);
+  EXPECT_GT(acc.surface_occupied_share(), 0.5);
 }
 
 TEST(Lockstep, RunsWithTheSameSeedAreIdentical) {
@@ -101,6 +113,9 @@ TEST(Lockstep, RunsWithTheSameSeedAreIdentical) {
     EXPECT_EQ(a.report.events[i].reaction_s, b.report.events[i].reaction_s);
   }
   EXPECT_EQ(a.report.extra.dump(), b.report.extra.dump());
+  ASSERT_TRUE(a.report.map_accuracy && b.report.map_accuracy);
+  EXPECT_EQ(a.report.map_accuracy->false_free_voxels, b.report.map_accuracy->false_free_voxels);
+  EXPECT_EQ(a.report.map_accuracy->surface_free_voxels, b.report.map_accuracy->surface_free_voxels);
 }
 
 }  // namespace

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "stage/core/latency_histogram.hpp"
+#include "stage/sim/map_accuracy.hpp"
 #include "stage/sim/robot.hpp"
 #include "stage/sim/world.hpp"
 
@@ -71,6 +72,9 @@ struct RunReport {
   std::vector<CollisionEntry> collisions;
   std::vector<EventEntry> events;
   std::vector<SeriesRow> series;
+  /// The final map against the ground truth (docs/sim_report.md "Map
+  /// accuracy"); empty when the run has no map (key "map_accuracy" left out).
+  std::optional<MapAccuracy> map_accuracy;
   /// Further top-level keys (counters, config echo): a JSON object merged
   /// into the top level. A key that repeats a standard one is an error.
   nlohmann::json extra = nlohmann::json::object();
