@@ -1,6 +1,7 @@
 // The per-frame paths allocate nothing after construction: encoding,
 // assembling (good and malformed datagrams, acquire/release), and the
-// loopback sender/receiver; counted by stage::alloc_guard.
+// loopback sender/receiver, and the recording folder source (PNG decode in
+// its arena, a bad file, the paced wait); counted by stage::alloc_guard.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -9,7 +10,9 @@
 #include "stage/core/alloc_guard.hpp"
 #include "stage/depth/assembler.hpp"
 #include "stage/depth/encoder.hpp"
+#include "stage/depth/folder_source.hpp"
 #include "stage/depth/udp_link.hpp"
+#include "test_folders.hpp"
 #include "test_frames.hpp"
 
 namespace stage::depth {
@@ -82,6 +85,49 @@ TEST(DepthNoAllocation, SendAndReceiveAllocateNothing) {
   }
   EXPECT_EQ(guard.allocations(), 0U);
   EXPECT_EQ(received, 5U);
+}
+
+TEST(DepthNoAllocation, FolderSourceAllocatesNothingAfterConstruction) {
+  testing::ScratchDir dir;
+  testing::write_test_folder(dir.str(), 4, 424, 240);
+  testing::write_text(dir / "depth_000002.png", "not a PNG");  // the lost path too
+  FolderSourceOptions o;
+  o.path = dir.str();
+  o.loop = true;
+  o.realtime = false;
+  FolderDepthSource source(o);
+
+  core::AllocationGuard guard;
+  std::size_t taken = 0;
+  for (int i = 0; i < 40; ++i) {
+    ASSERT_GE(source.poll(0ms), 0);
+    if (const DepthFrame* f = source.acquire_latest()) {
+      ++taken;
+      source.release(f);
+    }
+    (void)source.counters();
+  }
+  EXPECT_EQ(guard.allocations(), 0U);
+  EXPECT_EQ(guard.deallocations(), 0U);
+  EXPECT_EQ(taken, 30U);  // every fourth file is not a PNG
+  EXPECT_EQ(source.counters().lost, 10U);
+}
+
+TEST(DepthNoAllocation, FolderSourcePacedWaitAllocatesNothing) {
+  testing::ScratchDir dir;
+  testing::write_hour_apart_folder(dir.str());  // poll() waits out its timeout
+  FolderSourceOptions o;
+  o.path = dir.str();
+  FolderDepthSource source(o);
+
+  core::AllocationGuard guard;
+  EXPECT_EQ(source.poll(0ms), 1);
+  const DepthFrame* f = source.acquire_latest();
+  ASSERT_NE(f, nullptr);
+  source.release(f);
+  EXPECT_EQ(source.poll(1ms), 0);
+  EXPECT_EQ(guard.allocations(), 0U);
+  EXPECT_EQ(guard.deallocations(), 0U);
 }
 
 }  // namespace
