@@ -7,6 +7,7 @@ if(NOT TARGET stage::depth)
 endif()
 stage_add_test(depth_test
   SOURCES intrinsics_test.cpp wire_test.cpp assembler_test.cpp config_test.cpp recording_test.cpp
+          realsense_source_test.cpp
   LIBS stage::depth
   LABELS unit)
 # Recording folders (16-bit PNGs); OpenCV's PNG encoder, where it is
