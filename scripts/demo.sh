@@ -151,7 +151,7 @@ if [ -f "$SIM_OUT/corridor_door.pcap" ]; then
   echo
 fi
 if [ -f "$SIM_OUT/report.json" ]; then
-  python3 - "$SIM_OUT/report.json" <<'PY'
+  if ! python3 - "$SIM_OUT/report.json" <<'PY'
 import json, sys
 r = json.load(open(sys.argv[1]))
 print(f"report: mission {r['mission_state']}, {r['sim_time_s']:.1f} s, {r['distance_m']:.1f} m, "
@@ -164,8 +164,25 @@ for e in r['events']:
     react = e.get('reaction_s')
     react = f"{react:.2f} s" if isinstance(react, (int, float)) else "not seen"
     print(f"event: {e['name']} ({e['action']}) at {e['t_s']:.1f} s, map reaction {react}")
+a = r.get('map_accuracy')
+if a:
+    print(f"map accuracy: {100 * a['false_free_share']:.2f} % of the map's free voxels solid in the ground truth, "
+          f"{100 * a['surface_free_share']:.2f} % of the ground truth's wall voxels mapped free")
+d = r.get('depth')
+if d:
+    ok = d['sent_equals_received_plus_dropped']
+    t = r.get('terrain_grid', {})
+    print(f"depth: {d['frames_sent']} frames sent, {d['received']} received by stage_planner's depth thread, "
+          f"{d['dropped']} dropped ({'sent = received + dropped' if ok else 'FRAMES UNACCOUNTED FOR'}); "
+          f"grid at stop: {t.get('cells_flat', 0)} flat, {t.get('cells_rough', 0)} rough, "
+          f"{t.get('cells_step', 0)} step, {t.get('cells_obstacle', 0)} obstacle cells")
+    if not ok or d['received'] == 0:
+        sys.exit(1)
 PY
-  echo "pictures: $SIM_OUT/map_topdown.png $SIM_OUT/explored_volume.png"
+  then
+    sim=1
+  fi
+  echo "pictures: $SIM_OUT/map_topdown.png $SIM_OUT/explored_volume.png $SIM_OUT/class_image.png"
 fi
 echo
 if [ "$status" -eq 0 ] && [ "$run" -eq 0 ] && [ "$code" -eq 2 ] && [ "$sim" -eq 0 ]; then

@@ -17,6 +17,9 @@ void read_config(core::config::Node& node, DepthSimOptions& out) {
   using core::config::Range;
   // The stream's size and range keys (the camera's intrinsics, docs/depth.md).
   depth::read_config(node, out.intrinsics);
+  if (out.intrinsics.width > 1280U || out.intrinsics.height > 720U) {
+    node.error("width", "the D455 simulator renders at most 1280 x 720 (its largest depth mode)");
+  }
   node.get("rate_hz", out.rate_hz, Range<double>{0.5, 90.0});
   node.get("subpixel", out.subpixel, Range<double>{0.0, 1.0});
   node.get("baseline_m", out.baseline_m, Range<double>{0.01, 1.0});

@@ -29,9 +29,28 @@ void read_config(core::config::Node& node, DepthOptions& out) {
                  {"realsense", DepthSourceKind::kRealsense}});
   if (node.has("link")) depth::read_config(node.child("link"), out.link);
   if (node.has("camera")) depth::read_config(node.child("camera"), out.camera);
+  if (out.source == DepthSourceKind::kFolder) {
+    if (!node.has("folder")) {
+      node.error("folder", "source folder needs folder: {path: DIR} (docs/depth.md, \"Sources\")");
+    } else {
+      depth::read_config(node.child("folder"), out.folder);
+    }
+  } else if (node.has("folder")) {
+    depth::read_config(node.child("folder"), out.folder);  // checked, unused
+  }
+  if (node.has("realsense")) {
+    core::config::Node& rs = node.child("realsense");
+    if (rs.has("width") || rs.has("height")) {
+      rs.error("width", "the stream's size is depth.camera.width x height");
+    }
+    depth::read_config(rs, out.realsense);
+  }
+  out.realsense.width = out.camera.width;
+  out.realsense.height = out.camera.height;
   node.get_ms("max_pose_wait_ms", out.max_pose_wait, {1.0, 2000.0});
   node.get("snapshot_dir", out.snapshot_dir);
-  if (out.camera.width > out.link.frames.max_width || out.camera.height > out.link.frames.max_height) {
+  if (out.source == DepthSourceKind::kUdp &&
+      (out.camera.width > out.link.frames.max_width || out.camera.height > out.link.frames.max_height)) {
     node.error("camera", "is larger than link.max_width x link.max_height (" +
                              std::to_string(out.link.frames.max_width) + "x" +
                              std::to_string(out.link.frames.max_height) + ")");
@@ -47,11 +66,10 @@ namespace {
 std::unique_ptr<depth::DepthSource> make_source(const DepthOptions& o) {
   switch (o.source) {
     case DepthSourceKind::kUdp: return std::make_unique<depth::UdpDepthSource>(o.link);
-    case DepthSourceKind::kFolder:
-    case DepthSourceKind::kRealsense: break;
+    case DepthSourceKind::kFolder: return std::make_unique<depth::FolderDepthSource>(o.folder);
+    case DepthSourceKind::kRealsense: return depth::make_realsense_source(o.realsense);
   }
-  throw std::runtime_error(std::string("depth: source ") + std::string(to_string(o.source)) +
-                           " is not available in this build");
+  throw std::runtime_error("depth: unknown source");
 }
 
 double thread_cpu_s() {
@@ -77,6 +95,9 @@ void DepthComponent::start(ThreadLauncher& launcher) {
     throw std::runtime_error("depth: needs the firmware link's pose history (a firmware: section)");
   }
   source_ = make_source(options_);
+  if (const auto* folder = dynamic_cast<const depth::FolderDepthSource*>(source_.get())) {
+    options_.camera = folder->intrinsics();  // the recording's intrinsics.yaml
+  }
   pipeline_ = std::make_unique<TerrainPipeline>(terrain_, options_.camera);
   const auto& g = pipeline_->grid();
   grid_box_ = std::make_unique<core::TripleBuffer<traversability::TraversabilityGrid>>(g.cells_per_side(),

@@ -44,6 +44,7 @@
 #include "stage/app/assembly.hpp"
 #include "stage/app/log.hpp"
 #include "stage/core/alloc_guard.hpp"
+#include "stage/depth/folder_source.hpp"
 #include "stage/depth/udp_link.hpp"
 #include "stage/depth/udp_source.hpp"
 #include "stage/fw/udp_tunnel.hpp"
@@ -127,9 +128,10 @@ class Robot {
     base_.node().udp_tunnel()->set_peer("127.0.0.1", planner_side->bound_port());
     if (parts.lidar != nullptr) lidar_port_ = parts.lidar->receiver()->data_port();
     controller_ = parts.controller;
-    if (parts.depth != nullptr) {
-      const auto* src = dynamic_cast<const stage::depth::UdpDepthSource*>(parts.depth->source());
-      ASSERT_NE(src, nullptr);
+    const auto* src = parts.depth != nullptr
+                          ? dynamic_cast<const stage::depth::UdpDepthSource*>(parts.depth->source())
+                          : nullptr;
+    if (src != nullptr) {  // frames over the UDP link (not for a recording folder)
       stage::depth::DepthLinkOptions o;
       o.port = src->receiver().local_port();
       depth_tx_ = std::make_unique<stage::depth::DepthSender>(o);
@@ -352,6 +354,52 @@ TEST(AssembledThreads, LidarRxFwRxTheControllerAndDepthAllocateNothingFromStartT
   EXPECT_EQ(ds.terrain.rejected, 0U);
   EXPECT_GT(ds.cells_obstacle, 0U);
   EXPECT_GT(parts.planner->run_stats().counters.terrain_grids, 0U);
+}
+
+// The depth thread with `source: folder`: a recording folder of 16-bit PNGs
+// (written here with DepthFolderWriter: a wall 1.5 m ahead, 15 Hz) replayed
+// on the monotonic clock, looped, classified with the base poses; the thread
+// allocates nothing (libpng decodes into the source's arena).
+TEST(AssembledThreads, DepthFramesFromARecordingFolderAreClassifiedWithoutAllocating) {
+  if (!core::c_allocator_counted()) GTEST_SKIP() << "only operator new is counted under a sanitizer";
+  const std::string folder = temp_path("assembled_depth_folder");
+  {
+    const auto k = stage::depth::DepthIntrinsics::d455().scaled(212, 120);
+    stage::depth::DepthFolderWriter w(folder, k);
+    const std::vector<std::uint16_t> pixels(k.pixel_count(), 1500);
+    for (int i = 0; i < 10; ++i) ASSERT_FALSE(w.write(pixels, 1000.0 + 66.7 * i).empty());  // the file written
+    w.close();
+  }
+  Robot robot;
+  const app::Logger log(app::LogLevel::kWarn);
+  app::AppConfig cfg = load_config(robot.base_port(), "assembled_folder");
+  ASSERT_TRUE(cfg.depth.has_value());
+  cfg.depth->source = app::DepthSourceKind::kFolder;
+  cfg.depth->folder.path = folder;
+  cfg.depth->folder.loop = true;
+  app::App a(std::move(cfg), log, app::Notifier(), std::nullopt);
+  StartObserver observer;
+  a.set_thread_observer(&observer);
+  const app::Assembly parts = app::add_components(a, log, std::nullopt);
+  ASSERT_NE(parts.depth, nullptr);
+  AppRunner runner(a);
+  ASSERT_TRUE(observer.wait_started(5, core::from_seconds(20)));
+  robot.connect(parts);
+  EXPECT_EQ(parts.depth->source()->kind(), "folder");
+  EXPECT_TRUE(robot.run_until([&] { return parts.depth->pipeline()->counters().processed >= 20; },
+                              core::from_seconds(30)))
+      << "processed " << parts.depth->pipeline()->counters().processed;
+  a.request_stop();
+  ASSERT_TRUE(robot.run_until([&] { return runner.returned(); }, core::from_seconds(20)));
+  EXPECT_EQ(runner.join(), 0);
+  const auto counts = observer.counts();
+  ASSERT_TRUE(counts.count("depth"));
+  EXPECT_EQ(counts.at("depth"), 0U) << "depth allocated after start";
+  const auto ds = parts.depth->run_stats();
+  EXPECT_EQ(ds.source, "folder");
+  EXPECT_EQ(ds.frames.lost, 0U);
+  EXPECT_EQ(ds.terrain.rejected, 0U);
+  EXPECT_GT(ds.cells_obstacle, 0U);
 }
 
 TEST(AssembledThreads, AnExceptionOutOfAThreadStopsTheRobotReportsItAndRunReturnsOne) {

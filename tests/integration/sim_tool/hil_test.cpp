@@ -68,8 +68,20 @@ TEST(Hil, ShortCorridorThroughTheRealStagePlannerProcess) {
   // The base simulator accepted stage_planner's commands, rejected nothing.
   EXPECT_GT(r.report.extra["base"]["commands_accepted"].get<std::uint64_t>(), 100U);
   EXPECT_EQ(r.report.extra["base"]["frames_rejected"].get<std::uint64_t>(), 0U);
-  for (const char* f : {"report.json", "map_topdown.png", "explored_volume.png", "route.yaml",
-                        "planner_stats.json", "planner_map.ckpt", "stage_planner.log"}) {
+  // Every depth frame sent was received by stage_planner's depth thread or
+  // counted as dropped there; the frames were classified with the base poses.
+  const auto& d = r.report.extra["depth"];
+  const std::uint64_t frames_sent = d["frames_sent"].get<std::uint64_t>();
+  EXPECT_GT(frames_sent, 20U);  // 5 Hz over the run
+  EXPECT_EQ(frames_sent, d["received"].get<std::uint64_t>() + d["dropped"].get<std::uint64_t>()) << d.dump();
+  EXPECT_TRUE(d["sent_equals_received_plus_dropped"].get<bool>());
+  EXPECT_GT(planner["depth"]["processed"].get<std::uint64_t>(), frames_sent / 2) << planner["depth"].dump();
+  EXPECT_EQ(planner["depth"]["rejected"].get<std::uint64_t>(), 0U);  // the scenario's camera is the profile's
+  EXPECT_GT(r.report.extra["terrain_grid"]["cells_flat"].get<std::uint64_t>(), 50U);
+  EXPECT_TRUE(r.report.map_accuracy.has_value());
+  for (const char* f : {"report.json", "map_topdown.png", "explored_volume.png", "route.yaml", "class_image.png",
+                        "planner_terrain/terrain_grid.pgm", "planner_stats.json", "planner_map.ckpt",
+                        "stage_planner.log"}) {
     EXPECT_TRUE(fs::exists(fs::path(o.report_dir) / f)) << f;
   }
   // The recording holds exactly the packets sent.

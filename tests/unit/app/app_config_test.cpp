@@ -216,3 +216,46 @@ TEST(AppConfig, PlannerPoseHistoryKeys) {
 
 }  // namespace
 }  // namespace stage::app
+
+namespace stage::app {
+namespace {
+
+// `depth:` and `traversability:` (docs/configuration.md, "depth").
+const char* kFirmware = "firmware: {transport: udp_tunnel}\n";
+
+TEST(DepthConfig, SourcesCameraAndTraversabilityDefaultsFromTheRobotType) {
+  const AppConfig c = load(std::string(kFirmware) +
+                           "depth: {source: udp, link: {port: 9751}, camera: {width: 424, height: 240},"
+                           " max_pose_wait_ms: 50, snapshot_dir: /tmp/x}\n");
+  ASSERT_TRUE(c.depth.has_value());
+  EXPECT_EQ(c.depth->source, DepthSourceKind::kUdp);
+  EXPECT_EQ(c.depth->link.port, 9751U);
+  EXPECT_EQ(c.depth->camera, depth::DepthIntrinsics::d455().scaled(424, 240));
+  EXPECT_EQ(c.depth->max_pose_wait, core::from_ms(50));
+  EXPECT_EQ(c.depth->snapshot_dir, "/tmp/x");
+  EXPECT_EQ(c.traversability.profile, traversability::Profile::kLegged);
+  const AppConfig a = load(std::string("robot: {type: aerial}\n") + kFirmware + "depth: {}\n");
+  EXPECT_EQ(a.traversability.profile, traversability::Profile::kAerial);
+  EXPECT_DOUBLE_EQ(a.traversability.max_step_m, traversability::defaults_for(traversability::Profile::kAerial).max_step_m);
+}
+
+TEST(DepthConfig, ClearErrorsForAMissingFirmwareFolderOrRealsenseAndAWrongProfile) {
+  EXPECT_THAT(problems_of("depth: {}\n"), Contains(HasSubstr("needs a firmware: section")));
+  EXPECT_THAT(problems_of(std::string(kFirmware) + "depth: {source: folder}\n"),
+              Contains(HasSubstr("source folder needs folder:")));
+  EXPECT_THAT(problems_of(std::string(kFirmware) + "depth: {camera: {width: 2000, height: 1000}, link: {max_width: 1280}}\n"),
+              Contains(HasSubstr("larger than link.max_width")));
+  EXPECT_THAT(problems_of(std::string(kFirmware) + "depth: {realsense: {width: 640}}\n"),
+              Contains(HasSubstr("depth.camera.width")));
+  if (!depth::realsense_available()) {
+    EXPECT_THAT(problems_of(std::string(kFirmware) + "depth: {source: realsense}\n"),
+                Contains(HasSubstr("this build has no librealsense2")));
+  }
+  EXPECT_THAT(problems_of("traversability: {profile: aerial}\n"),
+              Contains(HasSubstr("profile does not match robot.type (legged)")));
+  EXPECT_THAT(problems_of(std::string(kFirmware) + "depth: {max_pose_wait_ms: 0}\n"),
+              Contains(HasSubstr("max_pose_wait_ms")));
+}
+
+}  // namespace
+}  // namespace stage::app

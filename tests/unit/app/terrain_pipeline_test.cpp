@@ -5,9 +5,12 @@
 // a frame of another camera stream is rejected. Time is passed in.
 #include <gtest/gtest.h>
 
+#include <numbers>
 #include <vector>
 
+#include "stage/app/link_io.hpp"
 #include "stage/app/terrain.hpp"
+#include "stage/map/world_model.hpp"
 #include "stage/traversability/snapshot.hpp"
 #include "synthetic_depth.hpp"
 
@@ -96,6 +99,71 @@ TEST(TerrainPipeline, AFrameOfAnotherCameraStreamIsRejected) {
   EXPECT_EQ(r.pipeline.offer(g, r.history, at_ms(60), core::from_ms(100), true), FrameOutcome::kRejected);
   EXPECT_EQ(r.pipeline.counters().rejected, 2U);
   EXPECT_EQ(r.pipeline.counters().processed, 0U);
+}
+
+// A legged robot standing on a 10 degree ramp (pitched 10 degrees nose up,
+// REP 103: pitch -10 deg) looks up the ramp: with the full 6-DoF base pose
+// the depth camera maps the ramp (cells of the ramp's height and slope,
+// traversable) and the lidar's sweep lands on the ramp's surface; with the
+// yaw-only pose the product had before, the same ramp would be placed 10
+// degrees too low (0.5 m at 3 m ahead) and its slope read as level.
+TEST(PitchedOnARamp, TheFullPoseMapsTheRampNotAWall) {
+  Rig r;
+  const double slope = 10.0 * std::numbers::pi / 180.0;
+  // The ramp rises along +x from x = -5 (the robot stands on it at x = 0).
+  const auto ramp = [slope](double x, double) { return (x + 5.0) * std::tan(slope); };
+  Eigen::Isometry3d base = Eigen::Isometry3d::Identity();
+  base.translation() = Eigen::Vector3d(0.0, 0.0, ramp(0.0, 0.0));
+  base.linear() = Eigen::AngleAxisd(-slope, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  for (int ms = 0; ms <= 200; ms += 20) (void)r.history.push(at_ms(ms), base);
+  r.pixels = trav::testing::render(r.k, base * r.opt.base_from_camera(), ramp);
+  ASSERT_EQ(r.pipeline.offer(r.frame(1, at_ms(100)), r.history, at_ms(110), core::from_ms(100), true),
+            FrameOutcome::kProcessed);
+  int cells = 0;
+  for (double x = 1.5; x <= 3.5; x += 0.1) {
+    const trav::CellState* c = r.pipeline.grid().cell_at({x, 0.0});
+    ASSERT_NE(c, nullptr);
+    if (c->cls == trav::TerrainClass::kUnknown) continue;
+    ++cells;
+    EXPECT_TRUE(trav::traversable(c->cls)) << "x " << x << ": " << trav::to_string(c->cls);
+    EXPECT_NEAR(c->height_m, ramp(x, 0.0), 0.05) << "x " << x;
+    EXPECT_NEAR(c->slope_deg, 10.0, 3.0) << "x " << x;
+  }
+  EXPECT_GT(cells, 10);
+
+  // The lidar (0.6 m above the base) sees the ramp surface 2..6 m ahead.
+  map::MapConfig mc{};
+  map::WorldModel world(mc);
+  std::vector<map::PointXYZT> pts;
+  Eigen::Isometry3d mount = Eigen::Isometry3d::Identity();
+  mount.translation() = Eigen::Vector3d(0.0, 0.0, 0.6);
+  const Eigen::Isometry3d sensor_from_world = (base * mount).inverse();
+  for (double x = 2.0; x <= 6.0; x += 0.05) {
+    for (double y = -1.0; y <= 1.0; y += 0.05) {
+      const Eigen::Vector3d p = sensor_from_world * Eigen::Vector3d(x, y, ramp(x, y));
+      pts.push_back({static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()), 0U});
+    }
+  }
+  const map::ScanView view{pts, at_ms(100), at_ms(100)};
+  ASSERT_EQ(integrate_sweep(world, view, r.history, mount, at_ms(110), core::from_ms(100), true),
+            SweepOutcome::kIntegrated);
+  for (double x = 3.0; x <= 5.0; x += 0.5) {
+    // Occupied voxels at the ramp's surface (within a voxel), nothing
+    // occupied from 0.4 m above it up to the robot's height (no wall).
+    bool surface = false;
+    for (double dz = -0.25; dz <= 0.25; dz += 0.05) {
+      surface |= world.occupancy({x, 0.0, ramp(x, 0.0) + dz}) == map::Occupancy::kOccupied;
+    }
+    EXPECT_TRUE(surface) << "x " << x;
+    for (double dz = 0.4; dz <= 1.5; dz += 0.1) {
+      EXPECT_NE(world.occupancy({x, 0.0, ramp(x, 0.0) + dz}), map::Occupancy::kOccupied) << "x " << x << " dz " << dz;
+    }
+  }
+  // The yaw-only pose would put the point 3 m up the ramp this much lower.
+  const Eigen::Vector3d seen = sensor_from_world * Eigen::Vector3d(3.0, 0.0, ramp(3.0, 0.0));
+  Eigen::Isometry3d yaw_only = base;
+  yaw_only.linear().setIdentity();
+  EXPECT_GT(((base * mount) * seen - (yaw_only * mount) * seen).norm(), 0.5);
 }
 
 TEST(TerrainSnapshots, TheGridPictureIsAMapSeenFromAboveAndReadsBack) {

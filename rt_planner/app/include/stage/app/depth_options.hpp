@@ -12,7 +12,9 @@
 #include "stage/core/config.hpp"
 #include "stage/core/time.hpp"
 #include "stage/depth/config.hpp"
+#include "stage/depth/folder_source.hpp"
 #include "stage/depth/frame.hpp"
+#include "stage/depth/realsense_source.hpp"
 
 namespace stage::app {
 
@@ -27,6 +29,12 @@ struct DepthOptions {
   DepthSourceKind source = DepthSourceKind::kUdp;
   /// `link:` for source udp.
   depth::DepthLinkOptions link{};
+  /// `folder:` for source folder (path, loop, realtime, rate_scale); the
+  /// recording's intrinsics.yaml is the camera then (`camera:` unused).
+  depth::FolderSourceOptions folder{};
+  /// `realsense:` for source realsense (serial, fps); the stream's size is
+  /// `camera.width` x `camera.height`.
+  depth::RealsenseSourceOptions realsense{};
   /// `camera:` the stream's size and pinhole model: frames of another size
   /// or model are rejected and counted (the D455 at 848x480 by default;
   /// `width`/`height` alone scale its field of view).
