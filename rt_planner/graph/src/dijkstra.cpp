@@ -2,8 +2,8 @@
 // binary heap over preallocated arrays (docs/graph.md).
 #include "stage/graph/dijkstra.hpp"
 
+#include <cassert>
 #include <limits>
-#include <utility>
 
 namespace stage::graph {
 
@@ -17,61 +17,49 @@ ShortestPaths::ShortestPaths(std::uint32_t max_nodes)
     : max_nodes_(max_nodes),
       distance_(max_nodes, kInf),
       previous_(max_nodes, kNoNode),
-      heap_(max_nodes, kNoNode),
+      heap_(max_nodes, HeapEntry{kInf, kNoNode}),
       heap_pos_(max_nodes, kNotQueued) {}
 
-bool ShortestPaths::heap_less(std::uint32_t i, std::uint32_t j) const noexcept {
-  const NodeId a = heap_[i];
-  const NodeId b = heap_[j];
-  if (distance_[a] != distance_[b]) return distance_[a] < distance_[b];
-  return a < b;
-}
-
-void ShortestPaths::heap_swap(std::uint32_t i, std::uint32_t j) noexcept {
-  std::swap(heap_[i], heap_[j]);
-  heap_pos_[heap_[i]] = i;
-  heap_pos_[heap_[j]] = j;
-}
-
-void ShortestPaths::sift_up(std::uint32_t i) noexcept {
+// The hole at i moves up until e fits there.
+void ShortestPaths::sift_up(std::uint32_t i, HeapEntry e) noexcept {
   while (i > 0) {
     const std::uint32_t parent = (i - 1) / 2;
-    if (!heap_less(i, parent)) break;
-    heap_swap(i, parent);
+    if (!before(e, heap_[parent])) break;
+    heap_[i] = heap_[parent];
+    heap_pos_[heap_[i].node] = i;
     i = parent;
   }
+  heap_[i] = e;
+  heap_pos_[e.node] = i;
 }
 
-void ShortestPaths::sift_down(std::uint32_t i) noexcept {
+// The hole at i moves down until e fits there.
+void ShortestPaths::sift_down(std::uint32_t i, HeapEntry e) noexcept {
   for (;;) {
-    const std::uint32_t l = 2 * i + 1;
-    if (l >= heap_size_) break;
-    std::uint32_t best = l;
-    if (l + 1 < heap_size_ && heap_less(l + 1, l)) best = l + 1;
-    if (!heap_less(best, i)) break;
-    heap_swap(i, best);
-    i = best;
+    std::uint32_t child = 2 * i + 1;
+    if (child >= heap_size_) break;
+    if (child + 1 < heap_size_ && before(heap_[child + 1], heap_[child])) ++child;
+    if (!before(heap_[child], e)) break;
+    heap_[i] = heap_[child];
+    heap_pos_[heap_[i].node] = i;
+    i = child;
   }
+  heap_[i] = e;
+  heap_pos_[e.node] = i;
 }
 
-void ShortestPaths::push_or_decrease(NodeId n) noexcept {
-  if (heap_pos_[n] == kNotQueued) {
-    heap_[heap_size_] = n;
-    heap_pos_[n] = heap_size_;
-    ++heap_size_;
-  }
-  sift_up(heap_pos_[n]);
+void ShortestPaths::push_or_decrease(NodeId n, double d) noexcept {
+  std::uint32_t i = heap_pos_[n];
+  assert(i != kSettled);
+  if (i == kNotQueued) i = heap_size_++;
+  sift_up(i, HeapEntry{d, n});
 }
 
 NodeId ShortestPaths::pop_min() noexcept {
-  const NodeId top = heap_[0];
-  --heap_size_;
-  if (heap_size_ > 0) {
-    heap_[0] = heap_[heap_size_];
-    heap_pos_[heap_[0]] = 0;
-    sift_down(0);
-  }
+  const NodeId top = heap_[0].node;
   heap_pos_[top] = kSettled;
+  --heap_size_;
+  if (heap_size_ > 0) sift_down(0, heap_[heap_size_]);
   return top;
 }
 
@@ -94,17 +82,18 @@ void ShortestPaths::run(const Graph& g, NodeId source) noexcept {
   }
 
   distance_[source] = 0.0;
-  push_or_decrease(source);
+  push_or_decrease(source, 0.0);
   while (heap_size_ > 0) {
     const NodeId u = pop_min();
     const double du = distance_[u];
+    // A settled node never passes the test below (costs are >= 0), so it
+    // needs no check of its own.
     for (const Edge& e : g.neighbours(u)) {
-      if (heap_pos_[e.to] == kSettled) continue;
       const double d = du + static_cast<double>(e.cost);
       if (d < distance_[e.to]) {
         distance_[e.to] = d;
         previous_[e.to] = u;
-        push_or_decrease(e.to);
+        push_or_decrease(e.to, d);
       }
     }
   }

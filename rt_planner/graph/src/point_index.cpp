@@ -25,6 +25,12 @@ struct PointStore {
   }
 };
 
+// Points per leaf. Measured on 20k points and 1500 radius counts
+// (tests/perf/graph): 32 builds faster and counts no slower than nanoflann's
+// default of 10 (a count visits whole leaves anyway), and takes 8 pool
+// blocks instead of 23.
+constexpr std::size_t kLeafMaxSize = 32;
+
 using Metric = nanoflann::L2_Simple_Adaptor<float, PointStore, float, std::uint32_t>;
 using Tree = nanoflann::KDTreeSingleIndexAdaptor<Metric, PointStore, 3, std::uint32_t>;
 
@@ -66,7 +72,7 @@ bool query(const Eigen::Vector3d& centre, double radius_m, Eigen::Vector3f& c, f
 
 struct PointIndex::Impl {
   explicit Impl(std::size_t max_points)
-      : tree(3, store, nanoflann::KDTreeSingleIndexAdaptorParams(10, nanoflann::KDTreeSingleIndexAdaptorFlags::SkipInitialBuildIndex)) {
+      : tree(3, store, nanoflann::KDTreeSingleIndexAdaptorParams(kLeafMaxSize, nanoflann::KDTreeSingleIndexAdaptorFlags::SkipInitialBuildIndex)) {
     store.points.resize(max_points, Eigen::Vector3f::Zero());
     // nanoflann's index permutation: reserved so that buildIndex() never grows it.
     tree.vAcc.reserve(max_points);

@@ -44,11 +44,17 @@ class ShortestPaths {
   std::size_t path_to(NodeId target, std::span<NodeId> out) const noexcept;
 
  private:
-  bool heap_less(std::uint32_t i, std::uint32_t j) const noexcept;
-  void heap_swap(std::uint32_t i, std::uint32_t j) noexcept;
-  void sift_up(std::uint32_t i) noexcept;
-  void sift_down(std::uint32_t i) noexcept;
-  void push_or_decrease(NodeId n) noexcept;
+  /// A heap entry carries its key, so that sifting reads no other array.
+  struct HeapEntry {
+    double distance;
+    NodeId node;
+  };
+  static bool before(const HeapEntry& a, const HeapEntry& b) noexcept {
+    return a.distance < b.distance || (a.distance == b.distance && a.node < b.node);
+  }
+  void sift_up(std::uint32_t i, HeapEntry e) noexcept;
+  void sift_down(std::uint32_t i, HeapEntry e) noexcept;
+  void push_or_decrease(NodeId n, double d) noexcept;
   NodeId pop_min() noexcept;
 
   std::uint32_t max_nodes_;
@@ -57,7 +63,7 @@ class ShortestPaths {
   bool ok_ = false;
   std::vector<double> distance_;
   std::vector<NodeId> previous_;
-  std::vector<NodeId> heap_;               ///< binary min-heap of node ids
+  std::vector<HeapEntry> heap_;            ///< binary min-heap on (distance, id)
   std::vector<std::uint32_t> heap_pos_;    ///< position in heap_, kNotQueued, or kSettled
   std::uint32_t heap_size_ = 0;
 };
