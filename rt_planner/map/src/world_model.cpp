@@ -794,6 +794,104 @@ VolumetricGain WorldModel::gain(const Eigen::Vector3d& center) const noexcept {
   return g;
 }
 
+VolumetricGain WorldModel::ray_gain(const Eigen::Vector3d& origin, double yaw_rad, const GainRays& rays) const noexcept {
+  VolumetricGain g;
+  octomap::OcTreeKey ko;
+  if (!origin.allFinite() || !std::isfinite(yaw_rad) ||
+      !detail::key_checked(*tree_, origin.x(), origin.y(), origin.z(), ko)) {
+    return g;
+  }
+  const double c = std::cos(yaw_rad);
+  const double s = std::sin(yaw_rad);
+  const double range = rays.range_m();
+  const octomap::point3d o(static_cast<float>(origin.x()), static_cast<float>(origin.y()), static_cast<float>(origin.z()));
+  // Returns false at the first occupied voxel (counted): the rest of the ray is occluded.
+  const auto count = [&](const octomap::OcTreeKey& k) {
+    switch (state(k)) {
+      case Occupancy::kUnknown: ++g.unknown; return true;
+      case Occupancy::kFree: ++g.free; return true;
+      case Occupancy::kOccupied: ++g.occupied; return false;
+    }
+    return false;
+  };
+  for (const Eigen::Vector3d& d : rays.directions()) {
+    const Eigen::Vector3d w(c * d.x() - s * d.y(), s * d.x() + c * d.y(), d.z());
+    const Eigen::Vector3d end = origin + w * range;
+    const octomap::point3d e(static_cast<float>(end.x()), static_cast<float>(end.y()), static_cast<float>(end.z()));
+    octomap::OcTreeKey ke;
+    if (!detail::key_checked(*tree_, e, ke)) continue;  // leaves the key range: not counted
+    bool open = true;
+    bool first = true;
+    detail::walk_ray_keys(*tree_, o, ko, e, ke, [&](const octomap::OcTreeKey& k) {
+      if (first) {  // the origin's own voxel
+        first = false;
+        return true;
+      }
+      open = count(k);
+      return open;
+    });
+    // walk_ray_keys excludes the end voxel; count it unless the ray stopped.
+    if (open && !(ke == ko)) count(ke);
+  }
+  return g;
+}
+
+std::size_t WorldModel::frontiers_in_box(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi,
+                                         std::span<Eigen::Vector3f> out) const noexcept {
+  if (!lo.allFinite() || !hi.allFinite()) return 0;
+  // Clamp to the key range, then take the keys of the voxels whose centres are inside.
+  const double res = config_.resolution_m;
+  const double limit = res * 32767.0;
+  const Eigen::Vector3d a = lo.cwiseMin(hi).cwiseMax(Eigen::Vector3d::Constant(-limit));
+  const Eigen::Vector3d b = lo.cwiseMax(hi).cwiseMin(Eigen::Vector3d::Constant(limit));
+  if ((a.array() > b.array()).any()) return 0;
+  std::array<int, 3> klo{};
+  std::array<int, 3> khi{};
+  for (int i = 0; i < 3; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    // Key k's centre is (k - 32768 + 0.5) * res.
+    klo[u] = static_cast<int>(std::ceil(a[i] / res - 0.5)) + 32768;
+    khi[u] = static_cast<int>(std::floor(b[i] / res - 0.5)) + 32768;
+    klo[u] = std::max(klo[u], 0);
+    khi[u] = std::min(khi[u], 65535);
+    if (klo[u] > khi[u]) return 0;
+  }
+  std::size_t found = 0;
+  const auto emit = [&](const octomap::OcTreeKey& k) {
+    if (found < out.size()) out[found] = key_center(k).cast<float>();
+    ++found;
+  };
+  const double box_voxels = static_cast<double>(khi[0] - klo[0] + 1) * (khi[1] - klo[1] + 1) * (khi[2] - klo[2] + 1);
+  if (box_voxels > static_cast<double>(frontiers_.slot_count())) {
+    frontiers_.for_each([&](std::uint64_t packed) {
+      const octomap::OcTreeKey k = unpack_key(packed);
+      for (std::size_t i = 0; i < 3; ++i) {
+        if (k.k[i] < klo[i] || k.k[i] > khi[i]) return;
+      }
+      emit(k);
+    });
+    return found;
+  }
+  for (int x = klo[0]; x <= khi[0]; ++x) {
+    for (int y = klo[1]; y <= khi[1]; ++y) {
+      for (int z = klo[2]; z <= khi[2]; ++z) {
+        const octomap::OcTreeKey k(static_cast<octomap::key_type>(x), static_cast<octomap::key_type>(y),
+                                   static_cast<octomap::key_type>(z));
+        bool frontier = false;
+        if (in_window(k)) {
+          // Loaded M_L cells carry the set's membership in their flags.
+          const Cell& cell = cells_[index_of(k)];
+          frontier = (cell.flags & kLoaded) != 0 ? (cell.flags & kFrontier) != 0 : frontiers_.contains(pack_key(k));
+        } else {
+          frontier = frontiers_.contains(pack_key(k));
+        }
+        if (frontier) emit(k);
+      }
+    }
+  }
+  return found;
+}
+
 std::size_t WorldModel::frontier_clusters(std::span<FrontierCluster> out) const noexcept {
   if (out.empty()) return 0;
   cluster_visited_.clear();

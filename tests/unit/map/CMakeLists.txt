@@ -24,3 +24,9 @@ stage_add_test(map_pose_history_test
   LIBS stage::map
   LABELS unit)
 target_include_directories(map_pose_history_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../../perf/map)
+# Queries of local exploration: gain along rays, windowed frontiers (docs/local_exploration.md).
+stage_add_test(map_local_queries_test
+  SOURCES local_queries_test.cpp
+  LIBS stage::map
+  LABELS unit)
+target_include_directories(map_local_queries_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../../perf/map)

@@ -39,6 +39,8 @@ TEST(WorldModelAllocation, ScanIntegrationAndQueriesAllocateNothingAfterWarmUp) 
   const ScanView s1{p1, stage::core::time_from_ns(0), stage::core::time_from_ns(100'000'000)};
   ASSERT_TRUE(map.integrate(s0, T0).ok);  // warm-up: places the window, first touches
   std::vector<FrontierCluster> clusters(32);
+  std::vector<Eigen::Vector3f> box_frontiers(1024);
+  const GainRays rays{GainRayOptions{}};
   PoseHistory history{PoseHistoryConfig{512, stage::core::from_ms(200)}};  // T0 before the sweep, T1 after
   ASSERT_EQ(history.push(stage::core::time_from_ns(-10'000'000), T0), PosePushResult::kOk);
 
@@ -56,6 +58,9 @@ TEST(WorldModelAllocation, ScanIntegrationAndQueriesAllocateNothingAfterWarmUp) 
   const RayHit hit = map.cast_ray({0.0, 0.0, 1.1}, {1.0, 0.0, 0.0}, 5.0);
   const auto ground = map.ground_height({0.5, 0.5, 1.1});
   const std::size_t n = map.frontier_clusters(clusters);
+  const VolumetricGain rg = map.ray_gain({0.5, 0.5, 1.1}, 0.3, rays);
+  const std::size_t in_box = map.frontiers_in_box({-3.0, -3.0, 0.0}, {3.0, 3.0, 3.0}, box_frontiers);
+  const std::size_t in_big_box = map.frontiers_in_box({-1e3, -1e3, -1e3}, {1e3, 1e3, 1e3}, box_frontiers);
   EXPECT_EQ(guard.allocations(), 0u);
 
   // The answers are real (the guard did not just measure an idle map).
@@ -64,6 +69,9 @@ TEST(WorldModelAllocation, ScanIntegrationAndQueriesAllocateNothingAfterWarmUp) 
   EXPECT_EQ(hit.kind, RayHit::Kind::kOccupied);
   EXPECT_TRUE(ground.has_value());
   EXPECT_GT(n, 0u);
+  EXPECT_GT(rg.free, 0u);
+  EXPECT_GT(in_box, 0u);
+  EXPECT_EQ(in_big_box, map.frontier_count());
 }
 
 }  // namespace

@@ -37,6 +37,8 @@ class FlatKeySet {
   std::size_t size() const noexcept { return size_; }
   std::size_t max_size() const noexcept { return max_elements_; }
   bool empty() const noexcept { return size_ == 0; }
+  /// Table slots (what for_each walks).
+  std::size_t slot_count() const noexcept { return slots_.size(); }
 
   bool contains(std::uint64_t key) const noexcept {
     for (std::size_t i = slot_of(key);; i = (i + 1) & mask_) {

@@ -40,6 +40,7 @@
 #include <vector>
 
 #include "stage/map/deskew.hpp"
+#include "stage/map/gain_rays.hpp"
 #include "stage/map/key_set.hpp"
 #include "stage/map/map_config.hpp"
 #include "stage/map/pose_history.hpp"
@@ -163,6 +164,15 @@ class WorldModel {
   std::optional<double> ground_height(const Eigen::Vector3d& p) const noexcept;
   /// v_u, v_f, v_o in the sphere of config.gain_radius_m around `center`.
   VolumetricGain gain(const Eigen::Vector3d& center) const noexcept;
+  /// ComputeVolumetricGain along rays (paper, Algorithm 1;
+  /// docs/local_exploration.md): v_u, v_f, v_o counted along every ray of
+  /// `rays` (directions turned by `yaw_rad` about z) from `origin` up to
+  /// rays.range_m(). A ray stops at its first occupied voxel, which is
+  /// counted (the surface it sees); voxels behind it are occluded and not
+  /// counted. Unknown voxels do not stop a ray. Each voxel is counted once
+  /// per ray; the origin's own voxel is not counted. A ray leaving the map's
+  /// key range stops there. O(rays x range / resolution); no allocation.
+  VolumetricGain ray_gain(const Eigen::Vector3d& origin, double yaw_rad, const GainRays& rays) const noexcept;
 
   // --- frontiers (M_G's global set) -----------------------------------------
 
@@ -173,6 +183,18 @@ class WorldModel {
   void for_each_frontier(Fn&& fn) const {
     frontiers_.for_each([&](std::uint64_t k) { fn(key_center(unpack_key(k))); });
   }
+  /// Windowed frontier query (DetectFrontiers over M_L only; paper,
+  /// Algorithm 1): the centres of the frontier voxels whose centres lie in
+  /// the axis-aligned box [lo, hi] (world, any corner order). The first
+  /// out.size() are written to `out`; returns how many the box holds (more
+  /// than out.size(): the rest was not written). Cost: O(box voxels) with a
+  /// flag read per loaded M_L cell and a hash lookup otherwise, or O(frontier
+  /// set capacity) when the box holds more voxels than the set has slots
+  /// (the cheaper of the two is taken; docs/local_exploration.md, "Windowed
+  /// frontier query"). Order: key order (x, then y, then z) on the box path,
+  /// table order on the set path. No allocation.
+  std::size_t frontiers_in_box(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi,
+                               std::span<Eigen::Vector3f> out) const noexcept;
   /// Clusters the global frontier set (26-connected components) into `out`,
   /// largest first when more clusters exist than `out` holds. Returns the
   /// number written. O(frontier count); no allocation.
