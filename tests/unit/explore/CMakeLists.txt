@@ -6,3 +6,8 @@ stage_add_test(route_mission_test SOURCES route_mission_test.cpp
                LIBS stage::explore stage::alloc_guard LABELS unit)
 stage_add_test(route_mission_closed_loop_test SOURCES route_mission_closed_loop_test.cpp
                LIBS stage::explore stage::control LABELS unit)
+# Local exploration steps (docs/local_exploration.md).
+if(TARGET stage::map AND TARGET stage::graph)
+  stage_add_test(explore_local_steps_test SOURCES local_steps_test.cpp LIBS stage::explore LABELS unit)
+  stage_add_test(explore_planning_space_test SOURCES planning_space_test.cpp LIBS stage::explore LABELS unit)
+endif()
