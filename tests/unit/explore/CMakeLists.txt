@@ -10,4 +10,6 @@ stage_add_test(route_mission_closed_loop_test SOURCES route_mission_closed_loop_
 if(TARGET stage::map AND TARGET stage::graph)
   stage_add_test(explore_local_steps_test SOURCES local_steps_test.cpp LIBS stage::explore LABELS unit)
   stage_add_test(explore_planning_space_test SOURCES planning_space_test.cpp LIBS stage::explore LABELS unit)
+  stage_add_test(explore_sub_graph_test SOURCES sub_graph_test.cpp LIBS stage::explore stage::alloc_guard LABELS unit)
+  target_include_directories(explore_sub_graph_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../../perf/map)
 endif()

@@ -1,0 +1,331 @@
+// Unit tests of SampleNodes, FormConnections and BuildSubGraph
+// (docs/local_exploration.md) on world models built in the test from
+// synthetic sweeps: legged nodes lie on the floor of a ramp, never on a
+// wall or in unknown space; edges never cross a wall, a ledge or unknown
+// space; the same seed gives the same graph; a full graph is counted.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <numbers>
+#include <random>
+#include <vector>
+
+#include "stage/core/alloc_guard.hpp"
+#include "stage/explore/local_steps.hpp"
+#include "stage/explore/sub_graph.hpp"
+#include "synthetic_scans.hpp"
+
+namespace stage::explore {
+namespace {
+
+using map::testing::pose_at;
+using map::testing::RayCaster;
+using map::testing::SensorModel;
+
+// A room x in [-4, 8], y in [-3, 3], ceiling z = 4, over a floor z = floor(x);
+// optionally a full wall at x = wall_x. Ray-marched (test-only).
+RayCaster room(std::function<double(double)> floor, double wall_x = std::numeric_limits<double>::quiet_NaN()) {
+  return [floor, wall_x](const Eigen::Vector3d& o, const Eigen::Vector3d& d) {
+    for (double t = 0.02; t < 20.0; t += 0.02) {
+      const Eigen::Vector3d p = o + t * d;
+      if (p.z() <= floor(p.x()) || p.z() >= 4.0 || std::abs(p.y()) >= 3.0 || p.x() <= -4.0 || p.x() >= 8.0) return t;
+      if (!std::isnan(wall_x) && std::abs(p.x() - wall_x) < 0.1) return t;
+    }
+    return std::numeric_limits<double>::infinity();
+  };
+}
+
+double flat(double) { return 0.0; }
+// Flat to x = 1, then a 20 deg ramp up to x = 5, flat again.
+double ramp(double x) { return std::clamp(x - 1.0, 0.0, 4.0) * std::tan(20.0 * std::numbers::pi / 180.0); }
+// A 0.6 m ledge at x = 2.
+double ledge(double x) { return x >= 2.0 ? 0.6 : 0.0; }
+
+map::MapConfig test_map_config() {
+  map::MapConfig c;
+  c.resolution_m = 0.2;
+  c.max_hit_range_m = 20.0;
+  c.max_free_range_m = 20.0;
+  c.min_range_m = 0.1;
+  c.window_x_m = 16.0;
+  c.window_y_m = 16.0;
+  c.window_z_m = 8.0;
+  c.recenter_distance_m = 8.0;
+  c.max_frontiers = 1u << 16;
+  c.max_outside_keys = 1u << 16;
+  c.robot_radius_m = 0.3;
+  return c;
+}
+
+// Sweeps from sensors 1 m above the floor at the given x positions (y = 0
+// and +-1.5), azimuths in [az_begin, az_end).
+void scan(map::WorldModel& map, const RayCaster& world, const std::function<double(double)>& floor,
+          std::initializer_list<double> xs, double az_begin = -std::numbers::pi, double az_end = std::numbers::pi) {
+  SensorModel m;
+  m.rings = 40;
+  m.min_elevation_deg = -75.0;
+  m.max_elevation_deg = 60.0;
+  m.azimuths = 240;
+  for (const double x : xs) {
+    for (const double y : {-1.5, 0.0, 1.5}) {
+      const Eigen::Isometry3d T = pose_at(x, y, floor(x) + 1.0);
+      const auto points = map::testing::make_scan(world, [&](double) { return T; }, m, az_begin, az_end);
+      const map::ScanView view{points, core::time_from_ns(0), core::time_from_ns(100'000'000)};
+      ASSERT_TRUE(map.integrate(view, T).ok);
+    }
+  }
+  map.flush();
+}
+
+PlanningSpace box(const Eigen::Vector3d& origin, double back, double front) {
+  PlanningSpace s;
+  s.origin = origin;
+  s.min_local = {-back, -3.0, -1.5};
+  s.max_local = {front, 3.0, 2.5};
+  return s;
+}
+
+constexpr RobotBody kLegged{control::RobotType::kLegged, 0.7};
+constexpr RobotBody kAerial{control::RobotType::kAerial, 0.3};
+
+TEST(SampleNodes, LeggedNodesLieOnTheRampFloorNeverOnAWallOrInUnknown) {
+  map::WorldModel world(test_map_config());
+  scan(world, room(ramp), ramp, {-2.0, 1.0, 3.0, 5.0});
+  LocalExploreOptions o;
+  SubGraphBuilder builder(o, 1500);
+  graph::Graph g(graph::GraphCapacity{1500, 16});
+  std::mt19937_64 rng(o.sampling.seed);
+  const SampleStats st = builder.sample_nodes(box({0.0, 0.0, 1.0}, 4.0, 7.9), world, kLegged, rng, g);
+  ASSERT_GT(st.nodes, 50u);
+  EXPECT_EQ(st.nodes, g.node_count());
+  const double clearance = SubGraphBuilder::legged_clearance_m(world);
+  int on_ramp = 0;
+  for (graph::NodeId n = 0; n < g.node_count(); ++n) {
+    const Eigen::Vector3d& p = g.position(n);
+    // On the floor: the node's ground is the floor under it (to a voxel).
+    EXPECT_NEAR(p.z() - clearance, ramp(p.x()), 0.25) << p.transpose();
+    // Never in a wall, never in unknown space.
+    EXPECT_LT(std::abs(p.y()), 3.0 - 0.3) << p.transpose();
+    EXPECT_EQ(world.occupancy(p), map::Occupancy::kFree) << p.transpose();
+    EXPECT_TRUE(world.segment_free(p, p)) << p.transpose();
+    on_ramp += (p.x() > 2.0 && p.x() < 4.5) ? 1 : 0;
+  }
+  EXPECT_GT(on_ramp, 5);
+  EXPECT_EQ(st.draws, o.sampling.max_samples);
+  EXPECT_GT(st.rejected_blocked + st.rejected_ground, 0u);
+}
+
+TEST(SampleNodes, NoNodeInTheUnseenHalfAndNodeZeroIsTheRobot) {
+  map::WorldModel world(test_map_config());
+  // Only the +x half of each sweep: the room behind x ~ -2 stays unknown.
+  scan(world, room(flat), flat, {-1.0}, -std::numbers::pi / 2, std::numbers::pi / 2);
+  LocalExploreOptions o;
+  SubGraphBuilder builder(o, 1500);
+  graph::Graph g(graph::GraphCapacity{1500, 16});
+  std::mt19937_64 rng(3);
+  for (const RobotBody& body : {kLegged, kAerial}) {
+    const Eigen::Vector3d robot(-1.0, 0.0, 1.0);
+    builder.sample_nodes(box(robot, 3.0, 6.0), world, body, rng, g);
+    ASSERT_GT(g.node_count(), 10u);
+    EXPECT_NEAR(g.position(0).x(), robot.x(), 1e-12);
+    EXPECT_NEAR(g.position(0).y(), robot.y(), 1e-12);
+    for (graph::NodeId n = 1; n < g.node_count(); ++n) {
+      EXPECT_GT(g.position(n).x(), -1.8) << g.position(n).transpose();
+      EXPECT_TRUE(world.segment_free(g.position(n), g.position(n)));
+    }
+  }
+}
+
+TEST(SampleNodes, AerialNodesFillTheFreeVolumeAtTheMinimumDistance) {
+  map::WorldModel world(test_map_config());
+  scan(world, room(flat), flat, {-2.0, 1.0, 4.0});
+  LocalExploreOptions o;
+  SubGraphBuilder builder(o, 1500);
+  graph::Graph g(graph::GraphCapacity{1500, 16});
+  std::mt19937_64 rng(o.sampling.seed);
+  builder.sample_nodes(box({0.0, 0.0, 1.5}, 3.0, 6.0), world, kAerial, rng, g);
+  ASSERT_GT(g.node_count(), 100u);
+  double z_min = 10.0;
+  double z_max = -10.0;
+  for (graph::NodeId a = 0; a < g.node_count(); ++a) {
+    z_min = std::min(z_min, g.position(a).z());
+    z_max = std::max(z_max, g.position(a).z());
+    EXPECT_TRUE(world.segment_free(g.position(a), g.position(a)));
+    for (graph::NodeId b = a + 1; b < g.node_count(); ++b) {
+      EXPECT_GE((g.position(a) - g.position(b)).norm(), o.sampling.min_node_distance_m);
+    }
+  }
+  EXPECT_GT(z_max - z_min, 2.0);  // 3D: spread over the height, not on the floor
+}
+
+bool crosses(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double x) {
+  return (a.x() - x) * (b.x() - x) < 0.0;
+}
+
+TEST(FormConnections, NoEdgeThroughAWallOrAcrossUnknown) {
+  map::WorldModel world(test_map_config());
+  // A full wall at x = 2, both sides scanned.
+  scan(world, room(flat, 2.0), flat, {-1.0, 0.5, 3.5, 5.5});
+  LocalExploreOptions o;
+  SubGraphBuilder builder(o, 1500);
+  graph::Graph g(graph::GraphCapacity{1500, 16});
+  std::mt19937_64 rng(o.sampling.seed);
+  for (const RobotBody& body : {kLegged, kAerial}) {
+    const auto [s, c] = builder.build(box({0.5, 0.0, 1.0}, 4.0, 7.0), world, body, rng, g);
+    ASSERT_GT(c.edges, 100u);
+    int left = 0;
+    int right = 0;
+    for (graph::NodeId n = 0; n < g.node_count(); ++n) {
+      (g.position(n).x() < 2.0 ? left : right) += 1;
+      for (const graph::Edge& e : g.neighbours(n)) {
+        EXPECT_FALSE(crosses(g.position(n), g.position(e.to), 2.0)) << g.position(n).transpose();
+        EXPECT_LE(e.cost, o.connections.max_edge_length_m + 1e-6);
+        EXPECT_NEAR(e.cost, (g.position(n) - g.position(e.to)).norm(), 1e-5);
+      }
+    }
+    EXPECT_GT(left, 10);
+    EXPECT_GT(right, 10);
+    EXPECT_GT(c.rejected_collision, 0u);
+  }
+  // Half-seen room: every edge is free with the robot radius (unknown not traversable).
+  map::WorldModel half(test_map_config());
+  scan(half, room(flat), flat, {-1.0}, -std::numbers::pi / 2, std::numbers::pi / 2);
+  builder.build(box({-1.0, 0.0, 1.0}, 3.0, 6.0), half, kAerial, rng, g);
+  ASSERT_GT(g.edge_count(), 10u);
+  for (graph::NodeId n = 0; n < g.node_count(); ++n) {
+    for (const graph::Edge& e : g.neighbours(n)) {
+      // Edges from the robot's node are checked beyond its own body (one radius plus a voxel).
+      Eigen::Vector3d a = g.position(n);
+      const Eigen::Vector3d b = g.position(e.to);
+      if (n == 0) a += (b - a).normalized() * std::min(0.5, (b - a).norm());
+      if (e.to != 0) {
+        EXPECT_TRUE(half.segment_free(a, b));
+      }
+      EXPECT_GT(std::min(g.position(n).x(), g.position(e.to).x()), -1.8);
+    }
+  }
+}
+
+TEST(FormConnections, LeggedEdgesClimbTheRampButNotALedge) {
+  LocalExploreOptions o;
+  SubGraphBuilder builder(o, 1500);
+  graph::Graph g(graph::GraphCapacity{1500, 16});
+  std::mt19937_64 rng(o.sampling.seed);
+  map::WorldModel ramp_world(test_map_config());
+  scan(ramp_world, room(ramp), ramp, {-2.0, 1.0, 3.0, 5.0});
+  builder.build(box({0.0, 0.0, 1.0}, 4.0, 7.9), ramp_world, kLegged, rng, g);
+  int climbing = 0;
+  for (graph::NodeId n = 0; n < g.node_count(); ++n) {
+    for (const graph::Edge& e : g.neighbours(n)) climbing += crosses(g.position(n), g.position(e.to), 3.0) ? 1 : 0;
+  }
+  EXPECT_GT(climbing, 2);  // the ramp's middle is crossed
+  map::WorldModel ledge_world(test_map_config());
+  scan(ledge_world, room(ledge), ledge, {-2.0, 0.5, 3.5, 5.5});
+  const auto [s, c] = builder.build(box({0.0, 0.0, 1.0}, 4.0, 7.9), ledge_world, kLegged, rng, g);
+  int low = 0;
+  int high = 0;
+  for (graph::NodeId n = 0; n < g.node_count(); ++n) {
+    (g.position(n).x() < 2.0 ? low : high) += 1;
+    for (const graph::Edge& e : g.neighbours(n)) EXPECT_FALSE(crosses(g.position(n), g.position(e.to), 2.0));
+  }
+  EXPECT_GT(low, 10);
+  EXPECT_GT(high, 10);  // both levels are within the elevation change
+  EXPECT_GT(c.rejected_step, 0u);
+}
+
+TEST(BuildSubGraph, SameSeedSameGraphAndOverflowIsCounted) {
+  map::WorldModel world(test_map_config());
+  scan(world, room(flat), flat, {-2.0, 1.0, 4.0});
+  LocalExploreOptions o;
+  SubGraphBuilder builder(o, 1500);
+  const PlanningSpace space = box({0.0, 0.0, 1.0}, 3.0, 6.0);
+  const auto run = [&](std::uint64_t seed, graph::Graph& g) {
+    std::mt19937_64 rng(seed);
+    return builder.build(space, world, kAerial, rng, g);
+  };
+  graph::Graph a(graph::GraphCapacity{1500, 16});
+  graph::Graph b(graph::GraphCapacity{1500, 16});
+  run(11, a);
+  run(11, b);
+  ASSERT_EQ(a.node_count(), b.node_count());
+  ASSERT_EQ(a.edge_count(), b.edge_count());
+  for (graph::NodeId n = 0; n < a.node_count(); ++n) {
+    ASSERT_EQ(a.position(n), b.position(n));
+    ASSERT_EQ(a.neighbours(n).size(), b.neighbours(n).size());
+    for (std::size_t i = 0; i < a.neighbours(n).size(); ++i) EXPECT_EQ(a.neighbours(n)[i].to, b.neighbours(n)[i].to);
+  }
+  run(12, b);
+  EXPECT_NE(a.position(1), b.position(1));
+  // A small graph: nodes and edges beyond the capacity are counted, never stored.
+  graph::Graph small(graph::GraphCapacity{20, 2});
+  const auto [s, c] = run(11, small);
+  EXPECT_EQ(small.node_count(), 20u);
+  EXPECT_GT(s.dropped_full, 0u);
+  EXPECT_EQ(small.counters().nodes_dropped, s.dropped_full);
+  EXPECT_GT(c.dropped_full, 0u);
+  for (graph::NodeId n = 0; n < small.node_count(); ++n) EXPECT_LE(small.neighbours(n).size(), 2u);
+  // A graph larger than the builder's storage: nodes beyond it are not added (counted).
+  SubGraphBuilder tiny(o, 10);
+  graph::Graph big(graph::GraphCapacity{100, 8});
+  std::mt19937_64 rng(5);
+  const SampleStats ts = tiny.sample_nodes(space, world, kAerial, rng, big);
+  EXPECT_EQ(ts.nodes, 10u);
+  EXPECT_EQ(big.node_count(), 10u);
+  EXPECT_GT(ts.dropped_full, 0u);
+}
+
+// One local iteration's steps after BuildSubGraph's warm-up allocate nothing
+// (the kd-tree build is left out: nanoflann allocates its nodes, see
+// stage/graph/point_index.hpp).
+TEST(LocalSteps, AnIterationAllocatesNothingAfterConfiguration) {
+  map::WorldModel world(test_map_config());
+  scan(world, room(flat), flat, {-1.0}, -std::numbers::pi / 2, std::numbers::pi / 2);
+  LocalExploreOptions o;
+  PlanningSpaceTuner tuner(o.planning_space);
+  SubGraphBuilder builder(o, 1500);
+  graph::Graph g(graph::GraphCapacity{1500, 16});
+  graph::ShortestPaths paths(1500);
+  const map::GainRays rays(o.frontier_nodes.gain_rays);
+  std::vector<Eigen::Vector3f> frontiers(o.frontier_nodes.max_frontiers);
+  graph::PointIndex index(o.frontier_nodes.max_frontiers);
+  std::vector<FrontierNode> fnodes(1500);
+  std::vector<graph::NodeId> ids(1500);
+  std::vector<Eigen::Vector3d> path(1500);
+  std::vector<Eigen::Vector3d> segment(64);
+  std::vector<Eigen::Vector3f> sweep;
+  for (int i = 0; i < 360; ++i) {
+    const double a = i * std::numbers::pi / 180.0;
+    sweep.emplace_back(Eigen::Vector3d(-1.0 + 2.5 * std::cos(a), 2.5 * std::sin(a), 1.0).cast<float>());
+  }
+  const RobotPose robot{{-1.0, 0.0, 1.0}, 0.0};
+  std::mt19937_64 rng(o.sampling.seed);
+  const PlanningSpace space = tuner.tune(robot, sweep);
+  const auto [lo, hi] = space.world_bounds();
+  const std::size_t nf = std::min(world.frontiers_in_box(lo, hi, frontiers), frontiers.size());
+  index.build(std::span<const Eigen::Vector3f>(frontiers.data(), nf));
+  builder.build(space, world, kAerial, rng, g);  // warm-up
+
+  core::AllocationGuard guard;
+  const PlanningSpace s2 = tuner.tune(robot, sweep);
+  const std::size_t nf2 = world.frontiers_in_box(lo, hi, frontiers);
+  const auto [ss, cs] = builder.build(s2, world, kAerial, rng, g);
+  paths.run(g, 0);
+  const FrontierNodeCount fc = mark_frontier_nodes(g, index, world, rays, robot, o.frontier_nodes, o.reward, fnodes);
+  const Candidate best = choose_candidate(g, paths, std::span<const FrontierNode>(fnodes.data(), fc.written), robot, o.reward);
+  const std::size_t np = best.node == graph::kNoNode ? 0 : path_positions(g, paths, best.node, ids, path);
+  const std::size_t ns = segment_path(std::span<const Eigen::Vector3d>(path.data(), np), segment_length_m(s2, o.segment), segment);
+  EXPECT_EQ(guard.allocations(), 0u);
+
+  EXPECT_EQ(nf2, nf);
+  EXPECT_GT(nf, 0u);
+  EXPECT_GT(cs.edges, 0u);
+  EXPECT_GT(fc.written, 0u);
+  ASSERT_NE(best.node, graph::kNoNode);
+  EXPECT_GE(ns, 2u);
+  EXPECT_GT(ss.nodes, 1u);
+}
+
+}  // namespace
+}  // namespace stage::explore
