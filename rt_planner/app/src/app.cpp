@@ -265,6 +265,7 @@ int App::run(int stop_signal_fd) {
     liveness_.check(now, report);
     const SupervisorActions a = supervisor.update(now, report.late());
     notify(a);
+    for (std::size_t i = 0; i < started_components_; ++i) components_[i]->on_supervise(now);
     if (a.failed) {
       code = kExitRuntime;
       break;

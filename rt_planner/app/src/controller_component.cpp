@@ -69,7 +69,7 @@ class FirmwareSink {
     std::array<fw::CanFrame, fw::PlannerTx::kMaxFramesPerTick> frames{};
     const bool fault = flags_.planner_fault.load(std::memory_order_acquire);
     send(frames, tick_frames(tx_, now, start_, out, frames, fault));
-    feedback_.write_from_rt(ControllerFeedback{now, out.mode, out.reason, out.segment_complete, out.progress_m});
+    feedback_.write_from_rt(ControllerFeedback::from(now, out));
     if (!flags_.shutdown.load(std::memory_order_acquire)) return;
     if (!stopping_) {
       stopping_ = true;
@@ -223,6 +223,22 @@ void ControllerComponent::join() noexcept {
      << " tick_p50_us=" << core::to_us(lat.p50) << " tick_p99_us=" << core::to_us(lat.p99)
      << " tick_max_us=" << core::to_us(lat.max);
   log_.info(os.str());
+}
+
+void ControllerComponent::on_supervise(core::Time /*now*/) noexcept {
+  if (!loop_) return;
+  control::SupervisorEvent e{};
+  try {
+    while (loop_->supervisor().pop_event_from_non_rt(e)) {
+      ++events_logged_;
+      const bool bad = e.to == control::SupervisorMode::kEstop || e.to == control::SupervisorMode::kStopping;
+      log_.log(bad ? LogLevel::kWarn : LogLevel::kInfo,
+               "controller: supervisor " + std::string(control::to_string(e.from)) + " -> " +
+                   std::string(control::to_string(e.to)) + " (" + std::string(control::to_string(e.reason)) + ")");
+    }
+  } catch (...) {
+    // Out of memory while logging: the events stay counted by the ring.
+  }
 }
 
 }  // namespace stage::app

@@ -113,6 +113,12 @@ TickOutput ControllerLoop::tick(Time now, const LoopInputs& in) noexcept {
   out.mode = so.mode;
   out.reason = so.reason;
   out.segment_complete = segment_complete_;
+  out.segment_id = have_segment_ ? segment_id_ : 0;
+  out.segment_rejected = have_segment_ && !segment_valid_;
+  if (have_segment_ && segment_valid_) {
+    out.segment_length_m = path_.length_m();
+    out.progress_m = path_.progress_m();
+  }
   return out;
 }
 

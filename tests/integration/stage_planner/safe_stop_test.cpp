@@ -132,7 +132,7 @@ TEST(StagePlannerSafeStop, EstopHoldsTheRobotAndTheMissionGoesOnAfterTheBaseRepo
   drive_to_cruise(base, *planner);
   base.firmware().set_estop(core::MonotonicClock::now(), true);
   ASSERT_TRUE(zero_commands(base, *planner, 25, core::from_seconds(5))) << planner->err();
-  ASSERT_TRUE(planner->wait_for_stderr("mission: controller tracking -> estop (estop)", core::from_seconds(5)))
+  ASSERT_TRUE(planner->wait_for_stderr("controller: supervisor tracking -> estop (estop)", core::from_seconds(5)))
       << planner->err();
 
   const core::Time released = core::MonotonicClock::now();
@@ -149,7 +149,7 @@ TEST(StagePlannerSafeStop, EstopHoldsTheRobotAndTheMissionGoesOnAfterTheBaseRepo
   }
   ASSERT_TRUE(planner->wait_for_stderr("(recovered)", core::from_seconds(5))) << planner->err();
   const std::string& log = planner->err();
-  EXPECT_THAT(log, HasSubstr("mission: controller estop -> stopped (estop_reset)")) << log;
+  EXPECT_THAT(log, HasSubstr("controller: supervisor estop -> stopped (estop_reset)")) << log;
   EXPECT_THAT(log, HasSubstr("-> tracking (recovered)")) << log;
   EXPECT_EQ(log.find("-> aborted"), std::string::npos) << log;
   planner->signal(SIGTERM);

@@ -88,6 +88,10 @@ class Component {
   virtual void on_process_fault() noexcept {}
   /// Main thread: the operator asked to clear a latched e-stop (SIGUSR1).
   virtual void on_operator_estop_reset() noexcept {}
+  /// Main thread, every supervisor period (process.supervisor_period_ms)
+  /// while the threads run: non-real-time work on behalf of a real-time
+  /// thread, e.g. draining and logging the controller's supervisor events.
+  virtual void on_supervise(core::Time /*now*/) noexcept {}
 };
 
 }  // namespace stage::app

@@ -36,14 +36,24 @@
 namespace stage::app {
 
 /// What the controller tells the planner each tick (keep-latest box): the
+/// segment it tracks (id, length, progress along it, complete, refused), the
 /// supervisor's mode and the reason of its last transition (an e-stop, a lost
-/// link, a reset and the recovery after it), progress along the segment.
+/// link, a stale segment, a solver failure, a reset and the recovery after
+/// it). docs/control.md, "Feedback to the planner".
 struct ControllerFeedback {
   core::Time stamp{};
   control::SupervisorMode mode = control::SupervisorMode::kIdle;
   control::TransitionReason reason = control::TransitionReason::kNone;
   bool segment_complete = false;
   double progress_m = 0.0;
+  std::uint32_t segment_id = 0;
+  double segment_length_m = 0.0;
+  bool segment_rejected = false;
+  /// From a tick output (the controller thread and stage_sim lockstep).
+  static ControllerFeedback from(core::Time now, const control::TickOutput& out) noexcept {
+    return {now, out.mode, out.reason, out.segment_complete, out.progress_m, out.segment_id,
+            out.segment_length_m, out.segment_rejected};
+  }
 };
 
 class ControllerComponent final : public Component {
@@ -60,6 +70,11 @@ class ControllerComponent final : public Component {
   void request_stop() noexcept override;
   /// Joins the thread and logs the loop's counters and tick latency.
   void join() noexcept override;
+  /// Main thread: drains the supervisor's event ring (filled by the
+  /// controller thread, SPSC) and logs every mode transition with its reason.
+  void on_supervise(core::Time now) noexcept override;
+  /// Supervisor transitions logged so far (main thread).
+  std::uint64_t events_logged() const noexcept { return events_logged_; }
   bool drives_actuators() const noexcept override { return true; }
   void on_process_fault() noexcept override;
 
@@ -103,6 +118,7 @@ class ControllerComponent final : public Component {
   fw::FirmwareConfig fw_config_;
   const Logger& log_;
   std::unique_ptr<control::ControllerLoop> loop_;
+  std::uint64_t events_logged_ = 0;
   std::unique_ptr<fw::PlannerTx> tx_;
   core::LatestValue<control::PathSegment> segment_box_;
   core::LatestValue<ControllerFeedback> feedback_box_;

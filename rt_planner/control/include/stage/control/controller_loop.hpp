@@ -44,6 +44,11 @@ struct TickOutput {
   double cross_track_m = 0.0;
   double progress_m = 0.0;
   bool segment_complete = false;
+  /// The segment being tracked (0 before the first); its length and whether
+  /// it was refused (empty, too long, non-finite).
+  std::uint32_t segment_id = 0;
+  double segment_length_m = 0.0;
+  bool segment_rejected = false;
 };
 
 /// A snapshot of the loop's counters (ControllerLoop::counters()).
