@@ -25,7 +25,7 @@ dir=${1:-${STAGE_AARCH64_SYSROOT:-/opt/sysroot-arm64}}
 dir=$(realpath -m "$dir")
 mirror=${DEBIAN_MIRROR:-http://deb.debian.org/debian}
 suite=bookworm
-layout=2   # bump when the way the sysroot is assembled changes: forces a rebuild
+layout=3   # bump when the way the sysroot is assembled changes: forces a rebuild
 stamp=$dir/.stage-sysroot
 
 pkgs=$(deps_packages target lib)
@@ -85,6 +85,15 @@ while read -r _ deb; do dpkg-deb -x "$new$deb" "$new"; done <"$new/debootstrap/d
 find "$new" -type l -lname '/*' | while read -r link; do
   target=$(readlink "$link")
   ln -sfn "$(realpath -m --relative-to="$(dirname "$link")" "$new$target")" "$link"
+done
+# The alternatives a package's postinst would register (update-alternatives
+# does not run in a first-stage debootstrap): the BLAS and LAPACK that
+# libopencv-core links (libblas.so.3, liblapack.so.3 from their blas/ and
+# lapack/ folders).
+for lib in "$new"/usr/lib/*-linux-gnu/blas/lib*.so.3 "$new"/usr/lib/*-linux-gnu/lapack/lib*.so.3; do
+  [ -e "$lib" ] || continue
+  link=$(dirname "$(dirname "$lib")")/$(basename "$lib")
+  [ -e "$link" ] || ln -s "$(basename "$(dirname "$lib")")/$(basename "$lib")" "$link"
 done
 # The downloaded .debs are not needed any more (about a third of the size).
 rm -f "$new"/var/cache/apt/archives/*.deb

@@ -69,6 +69,13 @@ planner:
   pose_source: firmware
   sensor_mount: {x_m: 0.0, y_m: 0.0, z_m: 0.55}
   max_state_age_ms: 200
+  # The explore mission (docs/local_exploration.md), when planner.mission
+  # says so (stage_sim: scenarios without a route). The lidar at 0.55 m sees
+  # the whole 0.55 m body sphere from (1.3 + 0.2 - 0.55) / tan(15 deg) =
+  # 3.5 m on: edges from the robot are checked along their centre line
+  # before that.
+  explore:
+    connections: {robot_blind_zone_m: 3.5}
 
 
 # The depth thread (docs/depth.md "Sources", docs/traversability.md): frames

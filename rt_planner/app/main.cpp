@@ -69,7 +69,7 @@ int main(int argc, char** argv) {
   }
   // The mission's route: loaded and checked now, so that --check covers it.
   std::optional<stage::explore::Route> route;
-  if (config.planner && config.planner->mission) {
+  if (config.planner && config.planner->mission && config.planner->mission->type == MissionType::kRoute) {
     const MissionOptions& m = *config.planner->mission;
     if (m.route_file.empty()) {
       std::fprintf(stderr,
@@ -111,6 +111,10 @@ int main(int argc, char** argv) {
                   std::string(to_string(config.depth->source)).c_str(), config.depth->camera.width,
                   config.depth->camera.height,
                   stage::depth::realsense_available() ? "built in" : "not in this build (source realsense unavailable)");
+    }
+    if (config.planner && config.planner->mission && config.planner->mission->type == MissionType::kExplore) {
+      std::printf("%s: mission explore (STAGE local exploration, docs/local_exploration.md)\n",
+                  cmd.config_path.c_str());
     }
     if (route) {
       const bool planar = config.planner->mission->options.planar;

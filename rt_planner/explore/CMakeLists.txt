@@ -9,5 +9,5 @@ file(GLOB STAGE_EXPLORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sr
 add_library(stage_explore ${STAGE_EXPLORE_SOURCES})
 add_library(stage::explore ALIAS stage_explore)
 target_include_directories(stage_explore PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(stage_explore PUBLIC stage::core stage::control stage::map stage::graph Eigen3::Eigen yaml-cpp
+target_link_libraries(stage_explore PUBLIC stage::core stage::control stage::map stage::graph stage::traversability Eigen3::Eigen yaml-cpp
                       PRIVATE stage::options)

@@ -314,6 +314,25 @@ std::time_t mtime_of(const std::string& path) {
   return st.st_mtim.tv_sec * 1000 + st.st_mtim.tv_nsec / 1'000'000;
 }
 
+// The explore mission's state from stage_planner's log: its last
+// "mission: A -> B" line (docs/local_exploration.md, "In stage_planner").
+struct ExploreLogState {
+  bool exhausted = false;
+  std::size_t transitions = 0;
+};
+ExploreLogState explore_state_from_log(const std::string& path) {
+  ExploreLogState s;
+  std::ifstream f(path);
+  std::string line;
+  while (std::getline(f, line)) {
+    const std::size_t m = line.find("mission: ");
+    if (m == std::string::npos || line.find(" -> ", m) == std::string::npos) continue;
+    ++s.transitions;
+    s.exhausted = line.find("-> local_exhausted", m) != std::string::npos;
+  }
+  return s;
+}
+
 std::string tail_of(const std::string& path, std::size_t lines) {
   std::ifstream f(path);
   std::vector<std::string> all;
@@ -348,7 +367,7 @@ RunResult run_hil(const Scenario& sc, const RunOptions& options, std::ostream& o
   ::unlink(stats_path.c_str());
 
   Site site = load_site(sc);
-  write_route_file(site.route, route_path);
+  if (!sc.explore) write_route_file(site.route, route_path);
 
   // The base firmware's end of the UDP CAN tunnel: the planner profile's
   // peer address is ours, its bind address is our peer.
@@ -370,12 +389,16 @@ RunResult run_hil(const Scenario& sc, const RunOptions& options, std::ostream& o
   if (!options.pcap_path.empty()) pcap = std::make_unique<velodyne::PcapWriter>(options.pcap_path);
 
   NotifySocket notify(notify_path);
-  const std::vector<std::string> args = {
-      options.planner_binary, "--config", sc.planner_config, "--route", route_path,
-      "--stats-out", stats_path, "--set", "planner.checkpoint_path=" + ckpt_path,
+  // A route: --route FILE; no route: the explore mission.
+  const std::vector<std::string> mission_args =
+      sc.explore ? std::vector<std::string>{"--set", "planner.mission.type=explore"}
+                 : std::vector<std::string>{"--route", route_path};
+  std::vector<std::string> args = {
+      options.planner_binary, "--config", sc.planner_config, "--stats-out", stats_path, "--set", "planner.checkpoint_path=" + ckpt_path,
       "--set", "planner.resume_from_checkpoint=false",
       "--set", "planner.checkpoint_period_s=" +
                    std::to_string(static_cast<int>(core::to_seconds(sc.hil_checkpoint_period)))};
+  args.insert(args.begin() + 3, mission_args.begin(), mission_args.end());
   std::vector<std::string> planner_args = args;
   if (sc.depth_enabled) {
     for (std::string& a : planner_depth_overrides(sc)) planner_args.push_back(std::move(a));
@@ -413,6 +436,10 @@ RunResult run_hil(const Scenario& sc, const RunOptions& options, std::ostream& o
   const std::size_t total = run_plant.route().waypoints_m.size();
   std::uint64_t pcap_records = 0;
   std::string error;
+  core::Time next_log_check = t0;
+  core::Time exhausted_since = t0;
+  bool exhausted = false;
+  std::size_t iterations_seen = 0;
   core::Time now = t0;
   while (outcome == RunOutcome::kRunning) {
     next += sc.step;
@@ -462,11 +489,26 @@ RunResult run_hil(const Scenario& sc, const RunOptions& options, std::ostream& o
       if (d.norm() > sc.route.goal_tolerance_m) break;
       ++reached;
     }
-    rec.progress(now, "running", reached, total);
+    // The explore mission's state, as stage_planner logs its transitions
+    // (the operator telemetry will carry it live).
+    std::string_view mission = "running";
+    if (sc.explore) {
+      if (now >= next_log_check) {
+        next_log_check = now + core::from_seconds(1.0);
+        const ExploreLogState ls = explore_state_from_log(log_path);
+        if (ls.exhausted && !exhausted) exhausted_since = now;
+        exhausted = ls.exhausted;
+        iterations_seen = ls.transitions;
+      }
+      mission = exhausted ? "local_exhausted" : "running";
+    }
+    rec.progress(now, mission, sc.explore ? iterations_seen : reached, total);
     if (!run_plant.robot().collisions().empty()) {
       outcome = RunOutcome::kCollision;
-    } else if (reached == total) {
+    } else if (!sc.explore && reached == total) {
       outcome = RunOutcome::kComplete;
+    } else if (sc.explore && exhausted && now - exhausted_since >= core::from_seconds(10.0)) {
+      outcome = RunOutcome::kExhausted;
     } else if (now >= end) {
       outcome = RunOutcome::kTimeout;
     } else if (!planner.running()) {

@@ -11,6 +11,7 @@
 #include "modes.hpp"
 #include "plant.hpp"
 #include "stage/app/link_io.hpp"
+#include "stage/app/planner_core.hpp"
 #include "stage/app/terrain.hpp"
 #include "stage/control/controller_loop.hpp"
 #include "stage/core/latency_histogram.hpp"
@@ -70,7 +71,6 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
   fw::BaseLink link(*cfg.firmware);
   fw::PlannerTx tx(*cfg.firmware);
   control::ControllerLoop controller(*cfg.control);
-  map::WorldModel world(*cfg.map);
   const velodyne::DriverConfig& drv = *cfg.lidar;
   const velodyne::Decoder decoder(drv.decoder);
   velodyne::DeviceTimeMapper time_map(drv.time);
@@ -79,11 +79,38 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
   velodyne::PooledScanSink<8> sink(pool, scans);
   velodyne::ScanAssembler assembler(drv.scan, sink, velodyne::cut_rule_for(drv.decoder.convention));
   velodyne::PacketPoints packet{};
-  std::vector<map::PointXYZT> points(drv.scan.max_points_per_scan);
-  explore::RouteMission mission(to_mission_route(plant.route()), mission_options(sc));
+  // The planner core stage_planner's planner thread drives (planner_core.hpp),
+  // with the scenario's route as its mission.
+  // A scenario without a route runs the explore mission (docs/simulator.md,
+  // "Scenarios").
+  app::PlannerOptions popt = *cfg.planner;
+  if (!popt.mission) popt.mission.emplace();
+  popt.mission->options = mission_options(sc);
+  popt.mission->type = sc.explore ? app::MissionType::kExplore : app::MissionType::kRoute;
+  std::optional<explore::Route> mission_route;
+  if (!sc.explore) mission_route = to_mission_route(plant.route());
+  const explore::RobotBody body{sc.robot == RobotKind::kAerial ? control::RobotType::kAerial
+                                                               : control::RobotType::kLegged,
+                                cfg.robot.height_m};
+  app::PlannerCore core(popt, *cfg.map, std::move(mission_route), drv.scan.max_points_per_scan, body);
+  map::WorldModel& world = core.world();
+  // The mission's progress for the progress line: waypoints of a route, or
+  // iterations of the explore mission.
+  const auto mission_state = [&] { return core.mission_state(); };
+  const auto reached = [&]() -> std::size_t {
+    return core.mission() != nullptr ? core.mission()->waypoints_reached() : core.explorer()->counters().iterations;
+  };
+  const auto total = [&]() -> std::size_t {
+    return core.mission() != nullptr ? core.mission()->waypoint_count() : 0;
+  };
+  // Explore: the run ends once local exploration has stayed exhausted this long.
+  const core::Duration exhausted_hold = core::from_seconds(10.0);
+  core::Time exhausted_since{};
+  bool exhausted = false;
   control::PathSegment segment{};
   bool have_segment = false;
-  const Eigen::Isometry3d mount = cfg.planner->sensor_mount.to_isometry();
+  app::ControllerFeedback feedback{};
+  bool have_feedback = false;
   // fw_rx's pose history, fed after every accepted frame as in stage_planner.
   map::PoseHistory history(cfg.planner->pose_history);
   app::PoseFeed feed(history);
@@ -131,7 +158,7 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
 
   core::LatencyHistogram planner_latency;
   double planner_cpu_s = 0.0;
-  std::uint64_t scans_integrated = 0, scans_no_pose = 0, scans_held = 0, packets = 0, decode_errors = 0;
+  std::uint64_t packets = 0, decode_errors = 0;
 
   std::vector<sim::SimPacket> sim_packets(64);
   std::array<fw::CanFrame, 32> frames{};
@@ -139,8 +166,9 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
   app::LinkInputs link_inputs;
   const core::Duration ctl_period = controller.period();
   core::Time next_control = t0 + ctl_period;
-  const core::Duration mission_period = core::from_ms(100);
-  core::Time next_mission = t0;
+  // The planner thread's pass: planner.scan_poll_ms (5 ms by default).
+  const core::Duration planner_period = cfg.planner->scan_poll;
+  core::Time next_pass = t0;
   const core::Time end = t0 + options.time_limit;
   RunOutcome outcome = RunOutcome::kRunning;
   core::Time now = t0;
@@ -148,32 +176,17 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
   control::SupervisorMode last_mode = control::SupervisorMode::kIdle;
   control::TransitionReason last_reason = control::TransitionReason::kNone;
 
-  // False: the sweep is held until the pose history covers it (as
-  // PlannerComponent holds it); the mission update runs anyway.
-  bool waiting = false;
+  // One pass of the planner thread: the sweep (if any) into the core, then
+  // the mission. False: the sweep is held until the pose history covers it
+  // (as PlannerComponent holds it).
   auto planner_iteration = [&](core::Time at, const velodyne::Scan* scan, bool may_wait) {
     const auto w0 = std::chrono::steady_clock::now();
     const double c0 = thread_cpu_s();
     bool done = true;
-    if (scan != nullptr) {
-      const std::size_t n = app::to_map_points(*scan, points);
-      const map::ScanView view{std::span<const map::PointXYZT>(points.data(), n),
-                               scan->stamp_start, scan->stamp_end};
-      const app::SweepOutcome o =
-          app::integrate_sweep(world, view, history, mount, at, cfg.planner->max_state_age, may_wait);
-      if (o == app::SweepOutcome::kWait) {
-        if (!waiting) ++scans_held;
-        waiting = true;
-        done = false;
-      } else {
-        waiting = false;
-        if (o == app::SweepOutcome::kIntegrated) ++scans_integrated;
-        if (o == app::SweepOutcome::kNoPose) ++scans_no_pose;
-      }
-    }
-    const fw::RobotState& s = link.latest_state();
-    if (s.valid && s.pose_valid) {
-      if (mission.update(at, Eigen::Vector3d(s.x_m, s.y_m, s.z_m), segment)) have_segment = true;
+    if (scan != nullptr) done = core.offer_sweep(*scan, &history, at, may_wait) != app::SweepOutcome::kWait;
+    if (core.plan(at, link.latest_state(), have_feedback ? &feedback : nullptr,
+                  terrain ? &terrain->grid() : nullptr, segment)) {
+      have_segment = true;
     }
     planner_cpu_s += thread_cpu_s() - c0;
     // As stage_planner counts it: the iterations that took a scan (map
@@ -239,16 +252,18 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
     }
     take_scans(now, true);  // a held sweep, once fw_rx recorded newer poses
     depth_step(now);
-    // Planner iterations without a scan still run the mission.
-    if (now >= next_mission) {
+    // Planner passes without a scan still run the mission.
+    if (now >= next_pass) {
       (void)planner_iteration(now, nullptr, true);
-      next_mission += mission_period;
+      next_pass += planner_period;
     }
     // Controller at its rate.
     while (now >= next_control) {
       const control::LoopInputs in =
           link_inputs.read(true, link.latest_state(), link_status, have_segment ? &segment : nullptr);
       const control::TickOutput o = controller.tick(next_control, in);
+      feedback = app::ControllerFeedback::from(next_control, o);
+      have_feedback = true;
       if (o.mode != last_mode || (o.reason != control::TransitionReason::kNone && o.reason != last_reason)) {
         if (!options.quiet) {
           out << "stage_sim: t=" << rec.sim_time_s(next_control) << "s controller "
@@ -266,14 +281,22 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
     }
     // Series, progress, end conditions.
     if (rec.series_due(now)) rec.add_sample(now, rec.coverage().measure(world));
-    const std::string_view ms = explore::to_string(mission.state());
-    rec.progress(now, ms, mission.waypoints_reached(), mission.waypoint_count());
+    const explore::MissionState state = mission_state();
+    rec.progress(now, explore::to_string(state), reached(), total());
+    if (state == explore::MissionState::kLocalExhausted) {
+      if (!exhausted) exhausted_since = now;
+      exhausted = true;
+    } else {
+      exhausted = false;
+    }
     if (!plant.robot().collisions().empty()) {
       outcome = RunOutcome::kCollision;
-    } else if (mission.state() == explore::MissionState::kComplete) {
+    } else if (state == explore::MissionState::kComplete) {
       outcome = RunOutcome::kComplete;
-    } else if (mission.state() == explore::MissionState::kAborted) {
+    } else if (state == explore::MissionState::kAborted) {
       outcome = RunOutcome::kAborted;
+    } else if (exhausted && now - exhausted_since >= exhausted_hold) {
+      outcome = RunOutcome::kExhausted;
     } else if (now >= end) {
       outcome = RunOutcome::kTimeout;
     }
@@ -282,8 +305,7 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
   take_scans(now, false);  // as stage_planner at stop: no waiting
   rec.add_sample(now, rec.coverage().measure(world));
   rec.observe_map(now, [&](const Eigen::Vector3d& q) { return world.occupancy(q); });
-  rec.progress(now, explore::to_string(mission.state()), mission.waypoints_reached(),
-               mission.waypoint_count(), true);
+  rec.progress(now, explore::to_string(mission_state()), reached(), total(), true);
 
   RunResult result;
   result.outcome = outcome;
@@ -294,13 +316,15 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
   r.planner_latency_ms.max = core::to_ms(planner_latency.max());
   r.planner_cpu_s = planner_cpu_s;
   const auto lc = controller.counters();
-  r.extra["planner"] = {{"mission_state", std::string(explore::to_string(mission.state()))},
-                        {"waypoints_reached", mission.waypoints_reached()},
-                        {"route_waypoints", mission.waypoint_count()},
+  r.extra["planner"] = {{"mission_type", sc.explore ? "explore" : "route"},
+                        {"mission_state", std::string(explore::to_string(mission_state()))},
+                        {"waypoints_reached", core.mission() != nullptr ? core.mission()->waypoints_reached() : 0},
+                        {"route_waypoints", total()},
                         {"route_length_m", plant.route().length_m()},
-                        {"scans_integrated", scans_integrated},
-                        {"scans_no_pose", scans_no_pose},
-                        {"scans_held", scans_held},
+                        {"scans_integrated", core.counters().scans_integrated},
+                        {"scans_no_pose", core.counters().scans_no_pose},
+                        {"scans_held", core.counters().scans_held},
+                        {"segments_written", core.counters().segments_written},
                         {"map_nodes", world.tree().size()},
                         {"frontiers", world.frontier_count()},
                         {"iterations", planner_latency.count()}};
@@ -346,6 +370,50 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
                                {"cells_obstacle", g.count(traversability::TerrainClass::kObstacle)}};
     r.extra["terrain_events"] = terrain_events.to_json(rec);
     layer = terrain_layer(g);
+  }
+  if (const explore::LocalExplorer* x = core.explorer()) {
+    const auto& c = x->counters();
+    const auto& l = x->latencies();
+    const auto ms = [](const core::LatencyHistogram& h) {
+      return nlohmann::json{{"p50", core::to_ms(h.percentile(50.0))},
+                            {"p99", core::to_ms(h.percentile(99.0))},
+                            {"max", core::to_ms(h.max())},
+                            {"count", h.count()}};
+    };
+    const auto& v = x->last_iteration();
+    r.extra["explore_last_iteration"] = {{"reason", explore::to_string(v.reason)},
+                                         {"nodes", v.nodes},
+                                         {"edges", v.edges},
+                                         {"frontiers", v.frontiers},
+                                         {"frontier_nodes", v.frontier_nodes},
+                                         {"reachable_frontier_nodes", v.candidate.reachable},
+                                         {"in_view", v.candidate.in_view},
+                                         {"visibility_m", v.space.visibility_m()},
+                                         {"robot_edges", v.robot_edges},
+                                         {"samples_rejected_blocked", v.sampling.rejected_blocked},
+                                         {"samples_rejected_close", v.sampling.rejected_close},
+                                         {"edges_tried", v.connections.tried},
+                                         {"edges_rejected_collision", v.connections.rejected_collision},
+                                         {"edges_rejected_step", v.connections.rejected_step},
+                                         {"edges_dropped_full", v.connections.dropped_full}};
+    r.extra["explore"] = {{"iterations", c.iterations},
+                          {"segments_issued", c.segments_issued},
+                          {"exhausted_iterations", c.exhausted_iterations},
+                          {"replans_segment_done", c.replans_done},
+                          {"replans_unsafe", c.replans_unsafe},
+                          {"replans_period", c.replans_period},
+                          {"refined_segment_ends", c.refined},
+                          {"nodes_dropped", c.nodes_dropped},
+                          {"edges_dropped", c.edges_dropped},
+                          {"step_latency_ms",
+                           {{"frontiers", ms(l.frontiers)},
+                            {"tune", ms(l.tune)},
+                            {"sample", ms(l.sample)},
+                            {"connect", ms(l.connect)},
+                            {"gain", ms(l.gain)},
+                            {"dijkstra", ms(l.dijkstra)},
+                            {"candidate", ms(l.candidate)},
+                            {"iteration", ms(l.iteration)}}}};
   }
   r.extra["steps"] = seq;
   world.flush();

@@ -2,7 +2,8 @@
 // "stage_sim").
 //   stage_sim --scenario FILE [--mode hil|lockstep] [--report DIR] [--seed N]
 //             [--time-limit S] [--pcap FILE] [--planner PATH] [--quiet]
-// Exit codes: 0 the route was completed without a collision; 1 the run
+// Exit codes: 0 the route was completed (or, exploring, local exploration
+// was exhausted) without a collision; 1 the run
 // failed (collision, timeout, aborted, planner error); 2 bad command line or
 // scenario.
 #include <unistd.h>
@@ -126,7 +127,7 @@ int main(int argc, char** argv) {
     }
     if (!opt.report_dir.empty()) std::cout << ", report in " << opt.report_dir;
     std::cout << std::endl;
-    return r.outcome == RunOutcome::kComplete ? 0 : 1;
+    return r.outcome == RunOutcome::kComplete || r.outcome == RunOutcome::kExhausted ? 0 : 1;
   } catch (const std::exception& e) {
     std::cerr << "stage_sim: " << e.what() << "\n";
     return 1;

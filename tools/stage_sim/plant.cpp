@@ -34,8 +34,10 @@ Site load_site(const Scenario& scenario) {
     throw std::runtime_error(scenario.path +
                              ": the world has no start pose (sidecar); give a start: section");
   }
-  site.route = build_route(scenario.route, scenario.robot, site.start,
-                           site.has_layout ? &site.layout : nullptr);
+  if (!scenario.explore) {
+    site.route = build_route(scenario.route, scenario.robot, site.start,
+                             site.has_layout ? &site.layout : nullptr);
+  }
   return site;
 }
 

@@ -20,6 +20,7 @@ std::string_view to_string(RunOutcome o) noexcept {
     case RunOutcome::kCollision: return "collision";
     case RunOutcome::kAborted: return "aborted";
     case RunOutcome::kError: return "error";
+    case RunOutcome::kExhausted: return "local_exhausted";
   }
   return "error";
 }

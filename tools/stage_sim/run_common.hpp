@@ -21,7 +21,10 @@
 namespace stage::sim_tool {
 
 /// How a run ended (report.json "mission_state").
-enum class RunOutcome : std::uint8_t { kRunning, kComplete, kTimeout, kCollision, kAborted, kError };
+/// kExhausted: an explore run whose local exploration stayed exhausted
+/// (no reachable frontier node with gain) for 10 s: done, as far as local
+/// exploration goes.
+enum class RunOutcome : std::uint8_t { kRunning, kComplete, kTimeout, kCollision, kAborted, kError, kExhausted };
 std::string_view to_string(RunOutcome o) noexcept;
 
 struct RunOptions {

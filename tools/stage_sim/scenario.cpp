@@ -99,10 +99,13 @@ Scenario load_scenario(const std::string& path) {
       s.start = sp;
     }
 
-    Node& r = root.child("route");
-    read_route(r, s.route);
-    if (s.route.automatic == !s.route.waypoints_m.empty()) {
-      r.error("give exactly one of route.waypoints or route.auto");
+    s.explore = !root.has("route");
+    if (!s.explore) {
+      Node& r = root.child("route");
+      read_route(r, s.route);
+      if (s.route.automatic == !s.route.waypoints_m.empty()) {
+        r.error("give exactly one of route.waypoints or route.auto");
+      }
     }
     sim::read_config(root.child("lidar"), s.lidar);
     Node& d = root.child("depth");

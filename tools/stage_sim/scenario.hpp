@@ -55,6 +55,8 @@ struct Scenario {
   std::optional<sim::StartPose> start{};  ///< default: the world's start pose
 
   RouteSpec route{};
+  /// No `route:` section: the robot explores (the explore mission).
+  bool explore = false;
   sim::LidarSimOptions lidar{};
   bool depth_enabled = false;
   sim::DepthSimOptions depth{};

@@ -328,8 +328,15 @@ void read_config(Node& node, AppConfig& out) {
   if (out.planner && out.planner->pose_source == PoseSource::kFirmware && !out.firmware) {
     node.error("planner", "pose_source firmware needs a firmware: section (or pose_source: fixed)");
   }
+  if (out.planner) {
+    // The explore mission's RefinePathSegment searches the traversability grid.
+    out.planner->explore.terrain_cells_per_side = out.traversability.cells_per_side();
+  }
   if (out.planner && out.planner->mission) {
     MissionOptions& m = *out.planner->mission;
+    if (m.type == MissionType::kExplore && !m.route_file.empty()) {
+      node.error("planner", "mission.route_file is for type route (type explore finds its own way)");
+    }
     // Legged robots plan on the ground surface: route checks in x, y only.
     m.options.planar = out.robot.type == RobotType::kLegged;
     if (!out.firmware) {
@@ -339,6 +346,11 @@ void read_config(Node& node, AppConfig& out) {
       const auto& sup = out.control->supervisor;
       if (2 * m.options.restamp_period > sup.segment_timeout) {
         node.error("planner", "mission.restamp_period_ms " + ms_text(m.options.restamp_period) +
+                                  " must be at most half of control.supervisor.segment_timeout_ms (" +
+                                  ms_text(sup.segment_timeout) + "), or the segment goes stale");
+      }
+      if (m.type == MissionType::kExplore && 2 * out.planner->explore.restamp_period > sup.segment_timeout) {
+        node.error("planner", "explore.restamp_period_ms " + ms_text(out.planner->explore.restamp_period) +
                                   " must be at most half of control.supervisor.segment_timeout_ms (" +
                                   ms_text(sup.segment_timeout) + "), or the segment goes stale");
       }
@@ -484,7 +496,7 @@ AppConfig load_app_config(const std::string& path, const std::vector<ConfigOverr
                                 [&](core::config::Node& n) { read_config(n, config); });
     }
   }
-  if (config.planner && config.planner->mission) {
+  if (config.planner && config.planner->mission && config.planner->mission->type == MissionType::kRoute) {
     std::string& route = config.planner->mission->route_file;
     if (!route.empty() && route.front() != '/') route = directory_of(path) + "/" + route;
   }

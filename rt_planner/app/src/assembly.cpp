@@ -35,11 +35,14 @@ Assembly add_components(App& app, const Logger& log, std::optional<explore::Rout
     auto c = std::make_unique<PlannerComponent>(cfg.planner.value_or(PlannerOptions{}), *cfg.map, a.lidar,
                                                 a.firmware, log);
     if (route) c->set_mission(std::move(*route), a.controller);
+    c->set_controller(a.controller);
+    c->set_body({cfg.robot.type == RobotType::kAerial ? control::RobotType::kAerial : control::RobotType::kLegged,
+                 cfg.robot.height_m});
     if (a.depth != nullptr) c->set_terrain(a.depth);
     a.planner = c.get();
     app.add_component(std::move(c));
-  } else if (route) {
-    log.warn("mission: no planner thread in this configuration (needs map: and lidar:); the route is not run");
+  } else if (route || (cfg.planner && cfg.planner->mission)) {
+    log.warn("mission: no planner thread in this configuration (needs map: and lidar:); the mission is not run");
   }
   return a;
 }

@@ -68,11 +68,12 @@ void read_config(core::config::Node& node, PlannerOptions& out) {
     out.mission.emplace();
     read_config(node.child("mission"), *out.mission);
   }
+  if (node.has("explore")) explore::read_config(node.child("explore"), out.explore);
 }
 
 void read_config(core::config::Node& node, MissionOptions& out) {
   node.require("type");
-  node.get_enum("type", out.type, {{"route", MissionType::kRoute}});
+  node.get_enum("type", out.type, {{"route", MissionType::kRoute}, {"explore", MissionType::kExplore}});
   // May be left out of a profile that only tunes the mission: stage_planner
   // then needs --route FILE (main checks that a route file is known).
   node.get("route_file", out.route_file);
@@ -82,6 +83,7 @@ void read_config(core::config::Node& node, MissionOptions& out) {
 std::string_view to_string(MissionType type) noexcept {
   switch (type) {
     case MissionType::kRoute: return "route";
+    case MissionType::kExplore: return "explore";
   }
   return "route";
 }
@@ -112,20 +114,28 @@ void PlannerComponent::start(ThreadLauncher& launcher) {
         "planner: pose_source firmware needs a firmware: section (or use pose_source: fixed)");
   }
   if (options_.mission) {
-    if (!route_) throw std::runtime_error("planner: planner.mission is set but no route was loaded");
+    if (options_.mission->type == MissionType::kRoute && !route_) {
+      throw std::runtime_error("planner: planner.mission is set but no route was loaded");
+    }
     if (link_ == nullptr) throw std::runtime_error("planner: the mission needs the firmware link (robot position)");
-    mission_ = std::make_unique<explore::RouteMission>(*route_, options_.mission->options);
+  }
+  terrain_box_ = depth_ != nullptr ? depth_->grid_box() : nullptr;
+  core_ = std::make_unique<PlannerCore>(options_, map_config_, route_, rx_->config().scan.max_points_per_scan,
+                                        body_);
+  if (core_->explorer() != nullptr) {
+    log_.info(std::string("mission: explore (STAGE local exploration), ") +
+              (controller_ != nullptr ? "segments to the controller" : "no controller: nothing moves") +
+              "; waiting for the robot's position and the first sweep");
+  }
+  world_ = &core_->world();
+  mission_ = core_->mission();
+  if (mission_ != nullptr) {
     log_.info("mission: route of " + std::to_string(mission_->waypoint_count()) + " waypoints, " +
               fixed(mission_->length_m()) + " m (" + options_.mission->route_file + "), " +
               (controller_ != nullptr ? "segments to the controller"
                                       : "no controller: the mission is tracked, nothing moves") +
               "; waiting for the robot's position");
   }
-  terrain_box_ = depth_ != nullptr ? depth_->grid_box() : nullptr;
-  world_ = std::make_unique<map::WorldModel>(map_config_);
-  points_.resize(rx_->config().scan.max_points_per_scan);
-  fixed_pose_ = options_.fixed_pose.to_isometry();
-  mount_ = options_.sensor_mount.to_isometry();
   if (!options_.checkpoint_path.empty() && options_.resume_from_checkpoint &&
       file_exists(options_.checkpoint_path)) {
     const auto r = world_->load_checkpoint(options_.checkpoint_path);
@@ -161,41 +171,52 @@ bool PlannerComponent::take_scans(const Heartbeat* alive, bool may_wait) noexcep
   return any;
 }
 
-void PlannerComponent::follow_controller(core::Time now) {
+void PlannerComponent::follow_controller() {
   if (controller_ == nullptr) return;
   ControllerFeedback fb{};
   if (controller_->feedback_box().read(fb)) {
-    const control::SupervisorMode before = have_feedback_ ? feedback_.mode : control::SupervisorMode::kIdle;
+    // Mode changes are logged from the controller's supervisor events
+    // (ControllerComponent::on_supervise); the core holds the mission while
+    // the controller holds the robot (docs/mission.md, "Stops and e-stops").
     feedback_ = fb;
     have_feedback_ = true;
-    if (fb.mode != before) {
-      // A mode change of the controller: a few per mission, logged from this
-      // (non-RT) thread; the mission keeps its segment and goes on once the
-      // controller tracks again (docs/mission.md, "Stops and e-stops").
-      log_.log(fb.mode == control::SupervisorMode::kEstop ? LogLevel::kWarn : LogLevel::kInfo,
-               "mission: controller " + std::string(control::to_string(before)) + " -> " +
-                   std::string(control::to_string(fb.mode)) + " (" +
-                   std::string(control::to_string(fb.reason)) + ")");
-    }
-  }
-  const control::SupervisorMode m = feedback_.mode;
-  if (have_feedback_ && (m == control::SupervisorMode::kEstop || m == control::SupervisorMode::kStopping ||
-                         m == control::SupervisorMode::kStopped)) {
-    mission_->hold_progress_clock(now);
   }
 }
 
+void PlannerComponent::log_explore(core::Time now) {
+  const explore::LocalExplorer* x = core_->explorer();
+  const explore::MissionState state = x->state();
+  if (state == logged_explore_state_) return;
+  // A state change (running, local exhausted): a few per mission, logged
+  // from this (non-RT) thread.
+  if (logged_explore_state_ == explore::MissionState::kIdle) mission_start_ = now;
+  const auto& v = x->last_iteration();
+  const std::string line = "mission: " + std::string(explore::to_string(logged_explore_state_)) + " -> " +
+                           std::string(explore::to_string(state)) + " (iteration " +
+                           std::to_string(x->counters().iterations) + ": " + std::to_string(v.nodes) +
+                           " nodes, " + std::to_string(v.edges) + " edges, " + std::to_string(v.frontier_nodes) +
+                           " frontier nodes, " + fixed(core::to_seconds(now - mission_start_)) + " s)";
+  log_.info(line);
+  logged_explore_state_ = state;
+}
+
 void PlannerComponent::run_mission(core::Time now) {
-  if (!mission_) return;
-  follow_controller(now);
-  fw::RobotState s{};
-  if (!link_->state_box().read(s) || !s.valid || !s.pose_valid || now - s.stamp > options_.max_state_age) {
-    ++counters_.mission_no_state;
+  if (core_->explorer() != nullptr) {
+    follow_controller();
+    fw::RobotState s{};
+    (void)link_->state_box().read(s);
+    if (core_->plan(now, s, have_feedback_ ? &feedback_ : nullptr, terrain(), segment_) && controller_ != nullptr) {
+      controller_->segment_box().write_from_rt(segment_);
+    }
+    log_explore(now);
     return;
   }
-  if (mission_->update(now, Eigen::Vector3d(s.x_m, s.y_m, s.z_m), segment_)) {
-    ++counters_.segments_written;
-    if (controller_ != nullptr) controller_->segment_box().write_from_rt(segment_);
+  if (mission_ == nullptr) return;
+  follow_controller();
+  fw::RobotState s{};
+  (void)link_->state_box().read(s);
+  if (core_->plan(now, s, have_feedback_ ? &feedback_ : nullptr, terrain(), segment_) && controller_ != nullptr) {
+    controller_->segment_box().write_from_rt(segment_);
   }
   if (mission_->waypoints_reached() != logged_reached_) {
     logged_reached_ = mission_->waypoints_reached();
@@ -257,16 +278,31 @@ void PlannerComponent::run(std::stop_token stop, Heartbeat alive) {
   }
 }
 
+PlannerComponent::Counters PlannerComponent::counters() const noexcept {
+  Counters c = counters_;
+  if (core_) static_cast<PlannerCore::Counters&>(c) = core_->counters();
+  return c;
+}
+
 const traversability::TraversabilityGrid* PlannerComponent::terrain() const noexcept {
   return terrain_box_ != nullptr && terrain_box_->has_value() ? &terrain_box_->read_buffer() : nullptr;
 }
 
 PlannerComponent::RunStats PlannerComponent::run_stats() const {
   RunStats r;
-  r.counters = counters_;
+  r.counters = counters();
   r.latency = latency_.summary();
   r.cpu_s = static_cast<double>(cpu_ns_.load(std::memory_order_acquire)) * 1e-9;
-  if (mission_) {
+  if (core_ && core_->explorer() != nullptr) {
+    r.has_mission = true;
+    r.mission_state = core_->explorer()->state();
+    r.segments_issued = core_->explorer()->counters().segments_issued;
+    r.explore = core_->explorer()->counters();
+    r.has_explore = true;
+    const auto& l = core_->explorer()->latencies();
+    r.step_latency = {l.frontiers.summary(), l.tune.summary(), l.sample.summary(), l.connect.summary(),
+                      l.gain.summary(), l.dijkstra.summary(), l.candidate.summary(), l.iteration.summary()};
+  } else if (mission_) {
     r.has_mission = true;
     r.mission_state = mission_->state();
     r.waypoints_reached = mission_->waypoints_reached();
@@ -284,34 +320,7 @@ PlannerComponent::RunStats PlannerComponent::run_stats() const {
 }
 
 bool PlannerComponent::integrate(const velodyne::Scan& scan, bool may_wait) noexcept {
-  const std::size_t n = to_map_points(scan, points_);
-  const map::ScanView view{std::span<const map::PointXYZT>(points_.data(), n), scan.stamp_start,
-                           scan.stamp_end};
-  if (options_.pose_source == PoseSource::kFixed) {
-    counters_.points_dropped += scan.points().size() - n;
-    count(world_->integrate(view, fixed_pose_).ok ? SweepOutcome::kIntegrated : SweepOutcome::kRefused);
-    return true;
-  }
-  const SweepOutcome o = integrate_sweep(*world_, view, *history_, mount_, core::MonotonicClock::now(),
-                                         options_.max_state_age, may_wait);
-  if (o == SweepOutcome::kWait) {
-    if (!waiting_) ++counters_.scans_held;
-    waiting_ = true;
-    return false;
-  }
-  waiting_ = false;
-  counters_.points_dropped += scan.points().size() - n;
-  count(o);
-  return true;
-}
-
-void PlannerComponent::count(SweepOutcome o) noexcept {
-  switch (o) {
-    case SweepOutcome::kIntegrated: ++counters_.scans_integrated; break;
-    case SweepOutcome::kRefused: ++counters_.scans_refused; break;
-    case SweepOutcome::kNoPose: ++counters_.scans_no_pose; break;
-    case SweepOutcome::kWait: break;
-  }
+  return core_->offer_sweep(scan, history_, core::MonotonicClock::now(), may_wait) != SweepOutcome::kWait;
 }
 
 void PlannerComponent::checkpoint() {
@@ -346,11 +355,12 @@ void PlannerComponent::join() noexcept {
     world_->flush();
     const auto& m = world_->stats();
     std::ostringstream os;
-    os << "planner stats: scans_integrated=" << counters_.scans_integrated
-       << " scans_refused=" << counters_.scans_refused
-       << " scans_no_pose=" << counters_.scans_no_pose
-       << " scans_held=" << counters_.scans_held
-       << " points_dropped=" << counters_.points_dropped << " map_nodes=" << world_->tree().size()
+    const Counters c = counters();
+    os << "planner stats: scans_integrated=" << c.scans_integrated
+       << " scans_refused=" << c.scans_refused
+       << " scans_no_pose=" << c.scans_no_pose
+       << " scans_held=" << c.scans_held
+       << " points_dropped=" << c.points_dropped << " map_nodes=" << world_->tree().size()
        << " frontiers=" << world_->frontier_count()
        << " memory_cap_reached=" << m.memory_cap_reached
        << " checkpoints_written=" << counters_.checkpoints_written
@@ -360,8 +370,8 @@ void PlannerComponent::join() noexcept {
       os << " mission_state=" << explore::to_string(mission_->state())
          << " waypoints_reached=" << mission_->waypoints_reached()
          << " route_waypoints=" << mission_->waypoint_count()
-         << " segments_written=" << counters_.segments_written
-         << " mission_no_state=" << counters_.mission_no_state;
+         << " segments_written=" << c.segments_written
+         << " mission_no_state=" << c.mission_no_state;
     }
     log_.info(os.str());
   } catch (const std::exception& e) {

@@ -32,6 +32,7 @@ void check(const LocalExploreOptions& o, const Report& report) {
   const ConnectionOptions& c = o.connections;
   range("connections.max_edge_length_m", c.max_edge_length_m, 0.1, 20.0);
   range("connections.max_neighbours", c.max_neighbours, 1.0, 64.0);
+  range("connections.robot_blind_zone_m", c.robot_blind_zone_m, 0.0, 5.0);
   range("legged.max_elevation_change_m", o.legged.max_elevation_change_m, 0.0, 10.0);
   range("legged.max_step_m", o.legged.max_step_m, 0.01, 2.0);
   const FrontierNodeOptions& f = o.frontier_nodes;
@@ -75,6 +76,7 @@ void read_config(Node& node, LocalExploreOptions& out) {
   Node& c = node.child("connections");
   c.get("max_edge_length_m", out.connections.max_edge_length_m);
   c.get("max_neighbours", out.connections.max_neighbours);
+  c.get("robot_blind_zone_m", out.connections.robot_blind_zone_m);
   Node& l = node.child("legged");
   l.get("max_elevation_change_m", out.legged.max_elevation_change_m);
   l.get("max_step_m", out.legged.max_step_m);

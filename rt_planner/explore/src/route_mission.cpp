@@ -28,6 +28,7 @@ std::string_view to_string(MissionState state) noexcept {
     case MissionState::kRunning: return "running";
     case MissionState::kComplete: return "complete";
     case MissionState::kAborted: return "aborted";
+    case MissionState::kLocalExhausted: return "local_exhausted";
   }
   return "idle";
 }
@@ -257,6 +258,7 @@ bool RouteMission::update(core::Time now, const Eigen::Vector3d& robot_position_
     }
     case MissionState::kComplete:
     case MissionState::kAborted:
+    case MissionState::kLocalExhausted:  // not a state of the route mission
       break;
   }
   if (state_ == MissionState::kAborted && hold_pending_) {

@@ -77,14 +77,15 @@ SampleStats SubGraphBuilder::sample_nodes(const PlanningSpace& space, const map:
     ++st.nodes;
   };
 
-  // Node 0: the robot (legged: on the ground under it when that is mapped).
+  // Node 0: the robot. Legged: a legged base's position is its ground
+  // contact (docs/firmware_protocol.md); the node sits `clearance` above the
+  // ground under it, the mapped one when the lidar has seen it, else the
+  // contact point (the floor under the robot is often in its blind zone).
   double ground0 = space.origin.z();
   Eigen::Vector3d node0 = space.origin;
   if (legged) {
-    if (const auto g = world.ground_height(space.origin + Eigen::Vector3d(0.0, 0.0, res))) {
-      ground0 = *g;
-      node0.z() = ground0 + clearance;
-    }
+    if (const auto g = world.ground_height(space.origin + Eigen::Vector3d(0.0, 0.0, res))) ground0 = *g;
+    node0.z() = ground0 + clearance;
   }
   keep(node0);
 
@@ -127,7 +128,7 @@ SampleStats SubGraphBuilder::sample_nodes(const PlanningSpace& space, const map:
 }
 
 bool SubGraphBuilder::ground_steps_ok(const map::WorldModel& world, const Eigen::Vector3d& a,
-                                      const Eigen::Vector3d& b) const noexcept {
+                                      const Eigen::Vector3d& b, double blind_m) const noexcept {
   const double res = world.config().resolution_m;
   const double clearance = legged_clearance_m(world);
   const double horizontal = std::hypot(b.x() - a.x(), b.y() - a.y());
@@ -137,6 +138,11 @@ bool SubGraphBuilder::ground_steps_ok(const map::WorldModel& world, const Eigen:
     const double t = static_cast<double>(i) / steps;
     const Eigen::Vector3d p = a + t * (b - a);
     const auto g = world.ground_height(p);
+    // In the lidar's blind zone around the robot the ground may not be
+    // mapped yet (the robot stands on it; the depth camera's grid covers
+    // it for RefinePathSegment): unknown ground passes there, a mapped one
+    // must still be within a step.
+    if (!g && t * horizontal <= blind_m) continue;
     if (!g || std::abs(*g - previous) > options_.legged.max_step_m) return false;
     previous = *g;
   }
@@ -156,7 +162,10 @@ ConnectStats SubGraphBuilder::form_connections(graph::Graph& g, const map::World
   }
   for (graph::NodeId i = 0; i < n; ++i) {
     candidates_.clear();
-    hash_.for_each_within(positions_[i], max_len, positions_, [&](graph::NodeId j) {
+    // The robot's node reaches past its blind zone: nodes fit only where the
+    // lidar has seen the whole body sphere (docs/local_exploration.md).
+    const double reach = i == 0 ? max_len + options_.connections.robot_blind_zone_m : max_len;
+    hash_.for_each_within(positions_[i], reach, positions_, [&](graph::NodeId j) {
       if (j > i && j < n) candidates_.push_back({(positions_[j] - positions_[i]).norm(), j});
     });
     const std::size_t k = std::min<std::size_t>(candidates_.size(), options_.connections.max_neighbours);
@@ -167,17 +176,25 @@ ConnectStats SubGraphBuilder::form_connections(graph::Graph& g, const map::World
     for (std::size_t c = 0; c < k; ++c) {
       const graph::NodeId j = candidates_[c].id;
       ++st.tried;
-      if (legged && !ground_steps_ok(world, positions_[i], positions_[j])) {
+      if (legged && !ground_steps_ok(world, positions_[i], positions_[j],
+                                     i == 0 ? options_.connections.robot_blind_zone_m : 0.0)) {
         ++st.rejected_step;
         continue;
       }
-      // The robot stands in its own body volume: an edge from node 0 is
-      // checked from one radius plus a voxel along it (that volume is often
-      // unknown: the lidar's blind cone around the robot).
+      // The robot stands in its own body volume, and around it the lidar's
+      // blind zone is unknown by geometry (above and below its vertical
+      // field of view): an edge from node 0 is checked along its centre line
+      // over the first robot_blind_zone_m (known free voxels, nothing
+      // occupied), and with the robot radius beyond.
       Eigen::Vector3d from = positions_[i];
       if (i == 0) {
-        const double skip = std::min(world.config().robot_radius_m + world.config().resolution_m, candidates_[c].distance);
-        from += (positions_[j] - from).normalized() * skip;
+        const double blind = std::min(options_.connections.robot_blind_zone_m, candidates_[c].distance);
+        const Eigen::Vector3d cut = from + (positions_[j] - from).normalized() * blind;
+        if (!world.line_free(from, cut)) {
+          ++st.rejected_collision;
+          continue;
+        }
+        from = cut;
       }
       if (!world.segment_free(from, positions_[j])) {
         ++st.rejected_collision;

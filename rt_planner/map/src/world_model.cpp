@@ -421,6 +421,7 @@ IntegrateStatus WorldModel::insert_scan(const ScanView& scan, const Eigen::Isome
 }
 
 IntegrateStatus WorldModel::insert_converted(const ScanConversion& c) noexcept {
+  last_rays_ = c.rays;
   IntegrateStatus st = insert_rays(std::span<const WorldRay>(rays_.data(), c.rays));
   const std::size_t dropped = c.invalid + c.too_close + c.truncated;
   st.dropped_points += dropped;
@@ -738,6 +739,24 @@ bool WorldModel::segment_free(const Eigen::Vector3d& a, const Eigen::Vector3d& b
       if (s == Occupancy::kOccupied) return false;
       if (s == Occupancy::kUnknown && !config_.unknown_traversable) return false;
     }
+  }
+  return true;
+}
+
+bool WorldModel::line_free(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const noexcept {
+  if (!a.allFinite() || !b.allFinite()) return false;
+  const double length = (b - a).norm();
+  const auto steps = static_cast<std::size_t>(std::ceil(length / (0.5 * config_.resolution_m)));
+  for (std::size_t i = 0; i <= steps; ++i) {
+    const double t = steps == 0 ? 0.0 : static_cast<double>(i) / static_cast<double>(steps);
+    const Eigen::Vector3d p = a + t * (b - a);
+    octomap::OcTreeKey k;
+    if (!detail::key_checked(*tree_, p.x(), p.y(), p.z(), k)) return false;
+    const Occupancy o = state(k);
+    // Within the robot's own radius of `a` (the robot is there) only an
+    // occupied voxel blocks; beyond, the voxel must be known free.
+    if (o == Occupancy::kOccupied) return false;
+    if (o == Occupancy::kUnknown && t * length > config_.robot_radius_m) return false;
   }
   return true;
 }

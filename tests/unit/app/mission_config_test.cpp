@@ -100,8 +100,19 @@ TEST(MissionConfig, MissionNeedsATypeAndMayLeaveTheRouteFileToTheCommandLine) {
   ASSERT_TRUE(c.planner && c.planner->mission);
   EXPECT_TRUE(c.planner->mission->route_file.empty());
   EXPECT_DOUBLE_EQ(c.planner->mission->options.goal_tolerance_m, 0.5);
+  EXPECT_THAT(error_of({{"planner.mission", "{type: survey, route_file: r.yaml}"}}),
+              HasSubstr("planner.mission.type: 'survey' is not one of: route, explore"));
+  // The explore mission finds its own way: a route file is a mistake there.
   EXPECT_THAT(error_of({{"planner.mission", "{type: explore, route_file: r.yaml}"}}),
-              HasSubstr("planner.mission.type: 'explore' is not one of: route"));
+              HasSubstr("mission.route_file is for type route"));
+  const AppConfig x = load_app_config(kSim, {{"planner.mission", "{type: explore}"},
+                                             {"planner.explore", "{replan_period_ms: 500, sampling: {seed: 7}}"}});
+  ASSERT_TRUE(x.planner && x.planner->mission);
+  EXPECT_EQ(x.planner->mission->type, MissionType::kExplore);
+  EXPECT_EQ(x.planner->explore.replan_period, core::from_ms(500));
+  EXPECT_EQ(x.planner->explore.steps.sampling.seed, 7U);
+  EXPECT_EQ(x.planner->explore.terrain_cells_per_side, x.traversability.cells_per_side());
+  EXPECT_THAT(error_of({{"planner.explore", "{sampling: {draws: 3}}"}}), HasSubstr("planner.explore.sampling.draws: unknown key"));
   EXPECT_THAT(error_of({{"planner.mission", "{type: route, route_file: r.yaml, speed: 3}"}}),
               HasSubstr("planner.mission.speed: unknown key"));
 }

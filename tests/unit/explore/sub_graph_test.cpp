@@ -164,6 +164,8 @@ bool crosses(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double x) {
   return (a.x() - x) * (b.x() - x) < 0.0;
 }
 
+double ExploreTestBlind() { return LocalExploreOptions{}.connections.robot_blind_zone_m; }
+
 TEST(FormConnections, NoEdgeThroughAWallOrAcrossUnknown) {
   map::WorldModel world(test_map_config());
   // A full wall at x = 2, both sides scanned.
@@ -196,11 +198,18 @@ TEST(FormConnections, NoEdgeThroughAWallOrAcrossUnknown) {
   ASSERT_GT(g.edge_count(), 10u);
   for (graph::NodeId n = 0; n < g.node_count(); ++n) {
     for (const graph::Edge& e : g.neighbours(n)) {
-      // Edges from the robot's node are checked beyond its own body (one radius plus a voxel).
+      // Edges from the robot's node: along the centre line over the blind
+      // zone, with the robot radius beyond (FormConnections, docs/local_exploration.md).
       Eigen::Vector3d a = g.position(n);
       const Eigen::Vector3d b = g.position(e.to);
-      if (n == 0) a += (b - a).normalized() * std::min(0.5, (b - a).norm());
-      if (e.to != 0) {
+      if (n == 0 || e.to == 0) {
+        const Eigen::Vector3d robot = n == 0 ? a : b;
+        const Eigen::Vector3d other = n == 0 ? b : a;
+        const double blind = std::min(ExploreTestBlind(), (other - robot).norm());
+        const Eigen::Vector3d cut = robot + (other - robot).normalized() * blind;
+        EXPECT_TRUE(half.line_free(robot, cut));
+        EXPECT_TRUE(half.segment_free(cut, other));
+      } else {
         EXPECT_TRUE(half.segment_free(a, b));
       }
       EXPECT_GT(std::min(g.position(n).x(), g.position(e.to).x()), -1.8);

@@ -120,3 +120,65 @@ TEST(Lockstep, RunsWithTheSameSeedAreIdentical) {
 
 }  // namespace
 }  // namespace stage::sim_tool
+
+namespace stage::sim_tool {
+namespace {
+
+// The explore mission (STAGE local exploration) driving the whole planner
+// core in lockstep: a scenario with no route in a generated tunnel network;
+// the robot leaves its start on its own, the explored volume rises, nothing
+// is hit, and the same seed gives the same run.
+std::string explore_scenario(const char* robot) {
+  const auto dir = std::filesystem::temp_directory_path() / "stage_sim_lockstep_test";
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / (std::string("explore_") + robot + ".yaml")).string();
+  const bool aerial = std::string(robot) == "aerial";
+  std::ofstream(path) << "scenario:\n"
+                         "  name: explore_tunnel\n"
+                         "  robot: " << robot << "\n"
+                         "  planner_config: " << kSimDir << (aerial ? "/planner_aerial.yaml\n" : "/planner.yaml\n") <<
+                         "  time_limit_s: 25\n"
+                         "world:\n"
+                         "  generate: {type: tunnel_network, seed: 2, resolution_m: 0.2, length_m: 120}\n"
+                         "lidar: {rpm: 600, range_noise_sigma_m: 0.01, dropout_probability: 0.01}\n";
+  return path;
+}
+
+RunResult run_explore(const char* robot, std::uint64_t seed) {
+  const Scenario sc = load_scenario(explore_scenario(robot));
+  EXPECT_TRUE(sc.explore);
+  RunOptions o;
+  o.seed = seed;
+  o.time_limit = sc.time_limit;
+  o.quiet = true;
+  std::ostringstream sink;
+  return run_lockstep(sc, o, sink);
+}
+
+void expect_explored(const RunResult& r) {
+  EXPECT_TRUE(r.outcome == RunOutcome::kTimeout || r.outcome == RunOutcome::kExhausted) << to_string(r.outcome);
+  EXPECT_TRUE(r.report.collisions.empty());
+  EXPECT_GT(r.report.distance_m, 5.0);  // it left its start on its own
+  const auto& x = r.report.extra["explore"];
+  EXPECT_GT(x["iterations"].get<std::uint64_t>(), 10U);
+  EXPECT_GT(x["segments_issued"].get<std::uint64_t>(), 5U);
+  ASSERT_GE(r.report.series.size(), 10U);
+  EXPECT_GT(r.report.series.back().explored_volume_m3, 1.15 * r.report.series[2].explored_volume_m3);
+  EXPECT_EQ(r.report.extra["planner"]["mission_type"], "explore");
+}
+
+TEST(LockstepExplore, LeggedRobotExploresAGeneratedTunnelOnItsOwn) { expect_explored(run_explore("legged", 3)); }
+
+TEST(LockstepExplore, AerialRobotExploresAGeneratedTunnelOnItsOwn) { expect_explored(run_explore("aerial", 3)); }
+
+TEST(LockstepExplore, TheSameSeedGivesTheSameRun) {
+  const RunResult a = run_explore("legged", 5);
+  const RunResult b = run_explore("legged", 5);
+  EXPECT_EQ(a.report.distance_m, b.report.distance_m);
+  EXPECT_EQ(a.report.explored_volume_m3, b.report.explored_volume_m3);
+  EXPECT_EQ(a.report.extra["explore"]["iterations"], b.report.extra["explore"]["iterations"]);
+  EXPECT_EQ(a.report.extra["explore"]["segments_issued"], b.report.extra["explore"]["segments_issued"]);
+}
+
+}  // namespace
+}  // namespace stage::sim_tool

@@ -35,6 +35,7 @@
 // (CLOCK_THREAD_CPUTIME_ID) when it ends. run_stats() is for after join().
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <memory>
 #include <optional>
@@ -51,6 +52,7 @@
 #include "stage/app/lidar_component.hpp"
 #include "stage/app/link_io.hpp"
 #include "stage/app/log.hpp"
+#include "stage/app/planner_core.hpp"
 #include "stage/app/planner_options.hpp"
 #include "stage/control/types.hpp"
 #include "stage/core/config.hpp"
@@ -79,6 +81,10 @@ class PlannerComponent final : public Component {
   /// PlannerOptions::mission) and the controller that follows its segments
   /// (null: no controller; the mission still runs).
   void set_mission(explore::Route route, ControllerComponent* controller);
+  /// Before start(): the controller that follows the segments (the explore
+  /// mission has no route) and the robot's body (the explore mission's sampling).
+  void set_controller(ControllerComponent* controller) noexcept { controller_ = controller; }
+  void set_body(const explore::RobotBody& body) noexcept { body_ = body; }
   /// Before start(): the depth thread whose traversability grid this thread
   /// takes (keep-latest, every pass) and reads by world position (terrain()).
   void set_terrain(DepthComponent* depth) noexcept { depth_ = depth; }
@@ -94,18 +100,12 @@ class PlannerComponent final : public Component {
   /// joins lidar first), writes the final checkpoint, logs the counters.
   void join() noexcept override;
 
-  struct Counters {
-    std::uint64_t scans_integrated = 0;
-    std::uint64_t scans_refused = 0;   ///< the world model refused the scan
-    std::uint64_t scans_no_pose = 0;   ///< the pose history did not cover the sweep
-    std::uint64_t scans_held = 0;      ///< sweeps held for a newer base pose (then placed or not)
-    std::uint64_t points_dropped = 0;  ///< beyond the conversion buffer
+  /// The core's counters (scans, mission) and this thread's own.
+  struct Counters : PlannerCore::Counters {
     std::uint64_t checkpoints_written = 0;
     std::uint64_t checkpoint_failures = 0;
-    std::uint64_t iterations = 0;        ///< passes of the planner loop
-    std::uint64_t mission_no_state = 0;  ///< mission updates skipped: no fresh robot state
-    std::uint64_t segments_written = 0;  ///< segments (new or re-stamped) written to the controller
-    std::uint64_t terrain_grids = 0;     ///< traversability grids taken from the depth thread
+    std::uint64_t iterations = 0;     ///< passes of the planner loop
+    std::uint64_t terrain_grids = 0;  ///< traversability grids taken from the depth thread
   };
 
   /// What stage_planner --stats-out reports about this thread. Call after join().
@@ -121,6 +121,11 @@ class PlannerComponent final : public Component {
     std::uint64_t segments_issued = 0;
     std::uint64_t map_nodes = 0;
     std::uint64_t frontiers = 0;
+    /// The explore mission (has_explore): its counters and per-step latency
+    /// (frontiers, tune, sample, connect, gain, dijkstra, candidate, iteration).
+    bool has_explore = false;
+    explore::ExploreCounters explore{};
+    std::array<core::LatencyHistogram::Summary, 8> step_latency{};
   };
   RunStats run_stats() const;
 
@@ -132,12 +137,12 @@ class PlannerComponent final : public Component {
   bool take_scans(const Heartbeat* alive, bool may_wait) noexcept;
   /// False: held (kWait), offer it again later.
   bool integrate(const velodyne::Scan& scan, bool may_wait) noexcept;
-  void count(SweepOutcome o) noexcept;
-  /// One mission update at `now` (no-op without a mission).
-  /// The controller's feedback: logs its mode changes (an e-stop, a stop, the
-  /// recovery) and holds the mission's stall clock while it holds the robot.
-  void follow_controller(core::Time now);
+  /// The controller's latest feedback into feedback_.
+  void follow_controller();
+  /// One pass of the planner core's mission at `now` (no-op without a mission).
   void run_mission(core::Time now);
+  /// The core's counters and this thread's own.
+  Counters counters() const noexcept;
   void checkpoint();
 
   PlannerOptions options_;
@@ -149,20 +154,20 @@ class PlannerComponent final : public Component {
   const map::PoseHistory* history_ = nullptr;
   velodyne::LidarRx::ScanHandle held_handle_{};
   bool held_ = false;     ///< held_handle_ is popped, not yet released
-  bool waiting_ = false;  ///< the held sweep was already counted in scans_held
   const Logger& log_;
-  std::unique_ptr<map::WorldModel> world_;
-  std::vector<map::PointXYZT> points_;  ///< conversion buffer, sized at start
-  Eigen::Isometry3d fixed_pose_ = Eigen::Isometry3d::Identity();
-  Eigen::Isometry3d mount_ = Eigen::Isometry3d::Identity();
-  Counters counters_{};
+  std::unique_ptr<PlannerCore> core_;   ///< the world model and the mission (planner_core.hpp)
+  map::WorldModel* world_ = nullptr;    ///< core_->world()
+  Counters counters_{};  ///< this thread's own (iterations, checkpoints, terrain grids)
   std::optional<explore::Route> route_{};
   ControllerComponent* controller_ = nullptr;
   DepthComponent* depth_ = nullptr;
   core::TripleBuffer<traversability::TraversabilityGrid>* terrain_box_ = nullptr;
   ControllerFeedback feedback_{};  ///< the controller's latest (mode, reason)
   bool have_feedback_ = false;
-  std::unique_ptr<explore::RouteMission> mission_;
+  explore::RouteMission* mission_ = nullptr;  ///< core_->mission(), null without a route mission
+  explore::RobotBody body_{};
+  explore::MissionState logged_explore_state_ = explore::MissionState::kIdle;
+  void log_explore(core::Time now);
   explore::MissionState logged_state_ = explore::MissionState::kIdle;
   std::size_t logged_reached_ = 0;
   core::Time mission_start_{};

@@ -12,6 +12,7 @@
 
 #include "stage/core/config.hpp"
 #include "stage/core/time.hpp"
+#include "stage/explore/local_explorer.hpp"
 #include "stage/explore/route_mission.hpp"
 #include "stage/map/pose_history.hpp"
 
@@ -30,11 +31,13 @@ struct PoseOptions {
 
 enum class PoseSource : std::uint8_t { kFirmware, kFixed };
 
-/// The mission modes of rt_planner/explore; `route` is the first one.
-enum class MissionType : std::uint8_t { kRoute };
+/// The mission modes of rt_planner/explore: `explore` (STAGE local
+/// exploration, docs/local_exploration.md) and `route` (a known route,
+/// docs/mission.md; tests and --route).
+enum class MissionType : std::uint8_t { kRoute, kExplore };
 
-/// `planner.mission` section: {type: route, route_file: PATH, <route mission
-/// options>} (docs/mission.md).
+/// `planner.mission` section: {type: explore} or {type: route, route_file:
+/// PATH, <route mission options>} (docs/mission.md).
 struct MissionOptions {
   MissionType type = MissionType::kRoute;
   /// Route file (docs/mission.md); a relative path is relative to the
@@ -73,6 +76,9 @@ struct PlannerOptions {
   core::Duration scan_poll = core::from_ms(5);
   /// Present: the planner thread runs this mission (`planner.mission`).
   std::optional<MissionOptions> mission{};
+  /// `planner.explore`: the explore mission's cadence and steps
+  /// (docs/local_exploration.md).
+  explore::ExploreMissionOptions explore{};
 };
 
 void read_config(core::config::Node& node, PoseOptions& out);

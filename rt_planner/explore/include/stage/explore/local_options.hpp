@@ -49,6 +49,13 @@ struct ConnectionOptions {
   double max_edge_length_m = 2.0;
   /// Edges tried per node: its nearest nodes of higher id within the length.
   std::uint32_t max_neighbours = 8;
+  /// Edges from the robot's node: the first this much of the edge lies in
+  /// the lidar's blind zone around the robot (a VLP-16 sees +-15 deg: a
+  /// 0.3 m sphere on 0.2 m voxels is fully seen from (0.3 + 0.2) / tan(15
+  /// deg) = 1.9 m on) and is
+  /// checked along its centre line (known free voxels), the rest with the
+  /// robot radius [m].
+  double robot_blind_zone_m = 2.0;
 };
 
 /// Legged robots, 2.5D (`planner.explore.legged`).

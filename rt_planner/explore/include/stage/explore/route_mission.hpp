@@ -46,7 +46,9 @@
 
 namespace stage::explore {
 
-enum class MissionState : std::uint8_t { kIdle, kRunning, kComplete, kAborted };
+/// kLocalExhausted: the explore mission found no reachable frontier node with
+/// gain (local exploration done around the robot; it holds).
+enum class MissionState : std::uint8_t { kIdle, kRunning, kComplete, kAborted, kLocalExhausted };
 
 /// A route that turns by more than this at a waypoint turns back there (a
 /// dead end of a tour): segments end at such a cusp, and the next one starts
@@ -54,7 +56,7 @@ enum class MissionState : std::uint8_t { kIdle, kRunning, kComplete, kAborted };
 /// the robot onto the segment, which is ambiguous where two legs overlap).
 inline constexpr double kCuspTurnDeg = 100.0;
 
-/// "idle", "running", "complete", "aborted".
+/// "idle", "running", "complete", "aborted", "local_exhausted".
 std::string_view to_string(MissionState state) noexcept;
 
 /// Options of the route mission (`planner.mission` in the app's config).

@@ -136,7 +136,9 @@ class SubGraphBuilder {
   static double legged_clearance_m(const map::WorldModel& world) noexcept;
 
  private:
-  bool ground_steps_ok(const map::WorldModel& world, const Eigen::Vector3d& a, const Eigen::Vector3d& b) const noexcept;
+  /// blind_m: over the first blind_m (horizontal) unknown ground passes.
+  bool ground_steps_ok(const map::WorldModel& world, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                       double blind_m = 0.0) const noexcept;
 
   LocalExploreOptions options_;
   std::uint32_t max_nodes_;

@@ -140,6 +140,10 @@ class WorldModel {
   /// voxels and their neighbours. integrate() == insert_scan + update_frontiers.
   IntegrateStatus insert_scan(const ScanView& scan, const Eigen::Isometry3d& T_world_sensor_start,
                               const Eigen::Isometry3d& T_world_sensor_end) noexcept;
+  /// The world-frame rays of the last sweep integrated by integrate() or
+  /// insert_scan() (deskewed; valid until the next one): the returns the
+  /// planner's TunePlanningSpace sizes the planning space from.
+  std::span<const WorldRay> last_rays() const noexcept { return {rays_.data(), last_rays_}; }
   /// Integrates rays already in the world frame (the conversion is done by the caller).
   IntegrateStatus insert_rays(std::span<const WorldRay> rays) noexcept;
   void update_frontiers(IntegrateStatus& status) noexcept;
@@ -159,6 +163,12 @@ class WorldModel {
   /// True when a sphere of config.robot_radius_m swept from a to b touches no
   /// occupied voxel (and no unknown one unless config.unknown_traversable).
   bool segment_free(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const noexcept;
+  /// True when every voxel the line a -> b passes through is known free (no
+  /// robot radius; within robot_radius_m of `a`, where the robot is, unknown
+  /// voxels pass too): the check of the part of an edge that lies in the
+  /// lidar's blind zone around the robot (docs/local_exploration.md,
+  /// "FormConnections").
+  bool line_free(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const noexcept;
   /// Height [m] of the top face of the first occupied voxel with a free voxel
   /// above it, searching down from p by at most config.ground_max_drop_m.
   std::optional<double> ground_height(const Eigen::Vector3d& p) const noexcept;
@@ -294,6 +304,7 @@ class WorldModel {
   std::vector<std::uint32_t> checked_;   // cells rechecked this scan (kChecked to clear)
   std::vector<std::uint64_t> outside_free_, outside_hit_;  // packed keys outside M_L
   std::vector<WorldRay> rays_;
+  std::size_t last_rays_ = 0;  ///< rays_[0, last_rays_): the last converted sweep
   SweepDeskewer deskewer_;
 
   FlatKeySet frontiers_;
