@@ -1,7 +1,7 @@
 // The planner core of DESIGN.md section 2 that stage_planner's planner
 // thread (PlannerComponent) and stage_sim lockstep both drive, so that a
 // lockstep run tests the code that runs on the robot (as PX4's SITL runs the
-// vehicle's modules; docs/architecture.md section 3, "One planner core").
+// vehicle's modules; docs/local_exploration.md, "One planner core").
 // Pure: time is passed in, no thread, socket or clock; the caller owns the
 // scan queue, the boxes and the logging.
 //
