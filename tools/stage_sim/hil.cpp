@@ -393,13 +393,13 @@ RunResult run_hil(const Scenario& sc, const RunOptions& options, std::ostream& o
   const std::vector<std::string> mission_args =
       sc.explore ? std::vector<std::string>{"--set", "planner.mission.type=explore"}
                  : std::vector<std::string>{"--route", route_path};
-  std::vector<std::string> args = {
+  const std::vector<std::string> args = {
       options.planner_binary, "--config", sc.planner_config, "--stats-out", stats_path, "--set", "planner.checkpoint_path=" + ckpt_path,
       "--set", "planner.resume_from_checkpoint=false",
       "--set", "planner.checkpoint_period_s=" +
                    std::to_string(static_cast<int>(core::to_seconds(sc.hil_checkpoint_period)))};
-  args.insert(args.begin() + 3, mission_args.begin(), mission_args.end());
   std::vector<std::string> planner_args = args;
+  planner_args.insert(planner_args.end(), mission_args.begin(), mission_args.end());
   if (sc.depth_enabled) {
     for (std::string& a : planner_depth_overrides(sc)) planner_args.push_back(std::move(a));
     planner_args.push_back("--set");

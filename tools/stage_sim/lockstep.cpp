@@ -30,11 +30,7 @@ namespace stage::sim_tool {
 
 namespace {
 
-double thread_cpu_s() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
+double thread_cpu_s() { return core::to_seconds(core::thread_cpu_time()); }
 
 }  // namespace
 

@@ -72,12 +72,6 @@ std::unique_ptr<depth::DepthSource> make_source(const DepthOptions& o) {
   throw std::runtime_error("depth: unknown source");
 }
 
-double thread_cpu_s() {
-  timespec cpu{};
-  if (::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu) != 0) return 0.0;
-  return static_cast<double>(cpu.tv_sec) + 1e-9 * static_cast<double>(cpu.tv_nsec);
-}
-
 }  // namespace
 
 DepthComponent::DepthComponent(DepthOptions options, traversability::TraversabilityOptions terrain,
@@ -111,16 +105,18 @@ void DepthComponent::start(ThreadLauncher& launcher) {
   started_ = true;
 }
 
-void DepthComponent::run_once(core::Duration timeout) noexcept {
+bool DepthComponent::run_once(core::Duration timeout, bool may_wait) noexcept {
   // A held frame waits for the base pose at its exposure: offer it first,
   // without blocking, so that a newer pose from fw_rx lets it through.
   (void)source_->poll(held_ != nullptr ? core::Duration::zero() : timeout);
+  bool took = false;
   for (int pass = 0; pass < 2; ++pass) {
     if (held_ == nullptr) held_ = source_->acquire_latest();
-    if (held_ == nullptr) return;
+    if (held_ == nullptr) return took;
+    took = true;
     const FrameOutcome o = pipeline_->offer(held_->view(), *history_, core::MonotonicClock::now(),
-                                            options_.max_pose_wait, true);
-    if (o == FrameOutcome::kWait) return;
+                                            options_.max_pose_wait, may_wait);
+    if (o == FrameOutcome::kWait) return took;
     source_->release(held_);
     held_ = nullptr;
     if (o == FrameOutcome::kProcessed) {
@@ -128,6 +124,7 @@ void DepthComponent::run_once(core::Duration timeout) noexcept {
       grid_box_->publish();
     }
   }
+  return took;
 }
 
 void DepthComponent::run(std::stop_token stop, Heartbeat alive) noexcept {
@@ -136,11 +133,11 @@ void DepthComponent::run(std::stop_token stop, Heartbeat alive) noexcept {
   // 20 ms); else wait for frames up to the poll timeout.
   const timespec held_poll{0, 2'000'000};
   while (!stop.stop_requested()) {
-    run_once(timeout);
+    (void)run_once(timeout);
     alive(core::MonotonicClock::now());
     if (held_ != nullptr) ::clock_nanosleep(CLOCK_MONOTONIC, 0, &held_poll, nullptr);
   }
-  cpu_ns_.store(static_cast<std::int64_t>(thread_cpu_s() * 1e9), std::memory_order_release);
+  cpu_ns_.store(core::thread_cpu_time().count(), std::memory_order_release);
 }
 
 void DepthComponent::request_stop() noexcept { thread_.request_stop(); }
@@ -154,17 +151,7 @@ void DepthComponent::join() noexcept {
   started_ = false;
   // The thread is gone: take what is left without waiting for poses (fw_rx
   // has stopped), so that every frame that arrived is taken or counted.
-  for (int i = 0; i < 4; ++i) {
-    (void)source_->poll(core::Duration::zero());
-    if (held_ == nullptr) held_ = source_->acquire_latest();
-    if (held_ == nullptr) break;
-    if (pipeline_->offer(held_->view(), *history_, core::MonotonicClock::now(), options_.max_pose_wait,
-                         false) == FrameOutcome::kProcessed) {
-      (void)grid_box_->write_buffer().copy_from(pipeline_->grid());
-      grid_box_->publish();
-    }
-    source_->release(held_);
-    held_ = nullptr;
+  for (int i = 0; i < 4 && run_once(core::Duration::zero(), false); ++i) {
   }
   write_snapshots();
   const RunStats s = run_stats();

@@ -186,37 +186,31 @@ void PlannerComponent::follow_controller() {
 void PlannerComponent::log_explore(core::Time now) {
   const explore::LocalExplorer* x = core_->explorer();
   const explore::MissionState state = x->state();
-  if (state == logged_explore_state_) return;
+  if (state == logged_state_) return;
   // A state change (running, local exhausted): a few per mission, logged
   // from this (non-RT) thread.
-  if (logged_explore_state_ == explore::MissionState::kIdle) mission_start_ = now;
+  if (logged_state_ == explore::MissionState::kIdle) mission_start_ = now;
   const auto& v = x->last_iteration();
-  const std::string line = "mission: " + std::string(explore::to_string(logged_explore_state_)) + " -> " +
+  const std::string line = "mission: " + std::string(explore::to_string(logged_state_)) + " -> " +
                            std::string(explore::to_string(state)) + " (iteration " +
                            std::to_string(x->counters().iterations) + ": " + std::to_string(v.nodes) +
                            " nodes, " + std::to_string(v.edges) + " edges, " + std::to_string(v.frontier_nodes) +
                            " frontier nodes, " + fixed(core::to_seconds(now - mission_start_)) + " s)";
   log_.info(line);
-  logged_explore_state_ = state;
+  logged_state_ = state;
 }
 
 void PlannerComponent::run_mission(core::Time now) {
-  if (core_->explorer() != nullptr) {
-    follow_controller();
-    fw::RobotState s{};
-    (void)link_->state_box().read(s);
-    if (core_->plan(now, s, have_feedback_ ? &feedback_ : nullptr, terrain(), segment_) && controller_ != nullptr) {
-      controller_->segment_box().write_from_rt(segment_);
-    }
-    log_explore(now);
-    return;
-  }
-  if (mission_ == nullptr) return;
+  if (core_->explorer() == nullptr && mission_ == nullptr) return;
   follow_controller();
   fw::RobotState s{};
   (void)link_->state_box().read(s);
   if (core_->plan(now, s, have_feedback_ ? &feedback_ : nullptr, terrain(), segment_) && controller_ != nullptr) {
     controller_->segment_box().write_from_rt(segment_);
+  }
+  if (core_->explorer() != nullptr) {
+    log_explore(now);
+    return;
   }
   if (mission_->waypoints_reached() != logged_reached_) {
     logged_reached_ = mission_->waypoints_reached();
@@ -272,10 +266,7 @@ void PlannerComponent::run(std::stop_token stop, Heartbeat alive) {
     }
     if (!any) ::clock_nanosleep(CLOCK_MONOTONIC, 0, &poll, nullptr);
   }
-  timespec cpu{};
-  if (::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu) == 0) {
-    cpu_ns_.store(std::int64_t{cpu.tv_sec} * 1'000'000'000 + cpu.tv_nsec, std::memory_order_release);
-  }
+  cpu_ns_.store(core::thread_cpu_time().count(), std::memory_order_release);
 }
 
 PlannerComponent::Counters PlannerComponent::counters() const noexcept {

@@ -20,7 +20,6 @@ PlannerCore::PlannerCore(const PlannerOptions& options, const map::MapConfig& ma
     mission_ = std::make_unique<explore::RouteMission>(std::move(*route), options_.mission->options);
   } else {
     explorer_ = std::make_unique<explore::LocalExplorer>(options_.explore, body);
-    sweep_points_.resize(options_.explore.steps.planning_space.max_points);
   }
 }
 
@@ -48,16 +47,7 @@ SweepOutcome PlannerCore::offer_sweep(const velodyne::Scan& scan, const map::Pos
   }
   waiting_ = false;
   counters_.points_dropped += scan.points().size() - n;
-  if (o == SweepOutcome::kIntegrated && explorer_) {
-    // The sweep's returns for TunePlanningSpace (thinned by a fixed stride
-    // when there are more than the buffer holds).
-    const std::span<const map::WorldRay> rays = world_->last_rays();
-    const std::size_t stride = rays.size() / sweep_points_.size() + 1;
-    sweep_count_ = 0;
-    for (std::size_t i = 0; i < rays.size() && sweep_count_ < sweep_points_.size(); i += stride) {
-      sweep_points_[sweep_count_++] = rays[i].end;
-    }
-  }
+  if (o == SweepOutcome::kIntegrated) new_sweep_ = true;  // its rays: world_->last_rays()
   switch (o) {
     case SweepOutcome::kIntegrated: ++counters_.scans_integrated; break;
     case SweepOutcome::kRefused: ++counters_.scans_refused; break;
@@ -88,8 +78,9 @@ bool PlannerCore::plan_explore(core::Time now, const fw::RobotState& s, const Co
     c.holding = m == control::SupervisorMode::kEstop || m == control::SupervisorMode::kStopping ||
                 m == control::SupervisorMode::kStopped;
   }
-  const std::span<const Eigen::Vector3f> sweep(sweep_points_.data(), sweep_count_);
-  sweep_count_ = 0;
+  const std::span<const map::WorldRay> sweep =
+      new_sweep_ ? world_->last_rays() : std::span<const map::WorldRay>{};
+  new_sweep_ = false;
   if (!explorer_->update(now, robot, c, sweep, *world_, terrain, segment)) return false;
   ++counters_.segments_written;
   return true;

@@ -120,13 +120,16 @@ ReplanReason LocalExplorer::due(core::Time now, const RobotPose& robot, const Co
 }
 
 bool LocalExplorer::update(core::Time now, const RobotPose& robot, const ControllerView& controller,
-                           std::span<const Eigen::Vector3f> sweep_points, const map::WorldModel& world,
+                           std::span<const map::WorldRay> sweep_rays, const map::WorldModel& world,
                            const traversability::TraversabilityGrid* terrain,
                            control::PathSegment& segment) noexcept {
-  const bool new_sweep = !sweep_points.empty();
+  const bool new_sweep = !sweep_rays.empty();
   if (new_sweep) {
-    last_sweep_count_ = std::min(sweep_points.size(), last_sweep_.size());
-    std::copy_n(sweep_points.begin(), last_sweep_count_, last_sweep_.begin());
+    const std::size_t stride = sweep_rays.size() / last_sweep_.size() + 1;
+    last_sweep_count_ = 0;
+    for (std::size_t i = 0; i < sweep_rays.size() && last_sweep_count_ < last_sweep_.size(); i += stride) {
+      last_sweep_[last_sweep_count_++] = sweep_rays[i].end;
+    }
   }
   if (last_sweep_count_ == 0) return false;  // nothing seen yet: no planning space
   const ReplanReason why = due(now, robot, controller, new_sweep, world);

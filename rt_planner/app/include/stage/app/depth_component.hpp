@@ -57,9 +57,10 @@ class DepthComponent final : public Component {
   /// Null before start().
   core::TripleBuffer<traversability::TraversabilityGrid>* grid_box() noexcept { return grid_box_.get(); }
 
-  /// Runs the thread's loop body once (a poll of up to `timeout`); for
-  /// tests, which drive the component without a thread. Real-time safe.
-  void run_once(core::Duration timeout) noexcept;
+  /// Runs the thread's loop body once (a poll of up to `timeout`, then the
+  /// newest frame; `may_wait` false at stop: no waiting for a newer pose).
+  /// True when a frame was taken. Real-time safe.
+  bool run_once(core::Duration timeout, bool may_wait = true) noexcept;
 
   struct RunStats {
     std::string source;                 ///< "udp", "folder", "realsense"

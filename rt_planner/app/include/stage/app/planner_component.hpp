@@ -166,7 +166,6 @@ class PlannerComponent final : public Component {
   bool have_feedback_ = false;
   explore::RouteMission* mission_ = nullptr;  ///< core_->mission(), null without a route mission
   explore::RobotBody body_{};
-  explore::MissionState logged_explore_state_ = explore::MissionState::kIdle;
   void log_explore(core::Time now);
   explore::MissionState logged_state_ = explore::MissionState::kIdle;
   std::size_t logged_reached_ = 0;

@@ -106,8 +106,7 @@ class PlannerCore {
   Eigen::Isometry3d mount_ = Eigen::Isometry3d::Identity();
   std::unique_ptr<explore::RouteMission> mission_;
   std::unique_ptr<explore::LocalExplorer> explorer_;
-  std::vector<Eigen::Vector3f> sweep_points_;  ///< the last integrated sweep's returns (world)
-  std::size_t sweep_count_ = 0;                ///< > 0: a sweep came since the last plan()
+  bool new_sweep_ = false;  ///< a sweep was integrated since the last plan()
   bool waiting_ = false;  ///< the offered sweep was already counted in scans_held
   Counters counters_{};
 };

@@ -58,4 +58,12 @@ constexpr timespec to_timespec(Time t) noexcept {
   return timespec{static_cast<time_t>(ns / 1'000'000'000), static_cast<long>(ns % 1'000'000'000)};
 }
 
+/// CPU time the calling thread has used (CLOCK_THREAD_CPUTIME_ID); zero
+/// when the clock is not available. Real-time safe (one system call).
+inline Duration thread_cpu_time() noexcept {
+  timespec ts{};
+  if (::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts) != 0) return Duration::zero();
+  return Duration{std::int64_t{ts.tv_sec} * 1'000'000'000 + ts.tv_nsec};
+}
+
 }  // namespace stage::core

@@ -139,11 +139,13 @@ class LocalExplorer {
   /// Validates (std::invalid_argument) and allocates.
   LocalExplorer(const ExploreMissionOptions& options, const RobotBody& body);
 
-  /// One planner pass. `sweep_points`: the returns of the sweep integrated
-  /// since the last call (world frame), empty when none came. True when
+  /// One planner pass. `sweep_rays`: the world-frame rays of the sweep
+  /// integrated since the last call (WorldModel::last_rays()), empty when
+  /// none came; their ends (thinned by a fixed stride to
+  /// planning_space.max_points) are kept for TunePlanningSpace. True when
   /// `segment` was written (a new segment or a re-stamp).
   bool update(core::Time now, const RobotPose& robot, const ControllerView& controller,
-              std::span<const Eigen::Vector3f> sweep_points, const map::WorldModel& world,
+              std::span<const map::WorldRay> sweep_rays, const map::WorldModel& world,
               const traversability::TraversabilityGrid* terrain, control::PathSegment& segment) noexcept;
 
   /// kIdle before the first iteration, kRunning, kLocalExhausted.
