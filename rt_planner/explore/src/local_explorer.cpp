@@ -94,13 +94,15 @@ ReplanReason LocalExplorer::due(core::Time now, const RobotPose& robot, const Co
   if (new_sweep && segment_.count >= 2) {
     // The rest of the segment against the newest map: from the robot to the
     // waypoints not yet passed (those ahead of the controller's progress).
-    // Waypoints inside the lidar's blind zone around the robot are not
-    // judged (the map cannot show them; FormConnections checked them along
-    // the centre line when the segment was made).
+    // Legs with an end inside the lidar's blind zone around the robot are
+    // checked for occupied voxels only (segment_clear: the map cannot show
+    // the unknown around the body yet; FormConnections checked the centre
+    // line when the segment was made); the others with the full rule.
     const double blind = options_.steps.connections.robot_blind_zone_m;
     double along = 0.0;
     const double progress = c.valid && c.segment_id == segment_.id ? c.progress_m : 0.0;
     bool have_from = false;
+    bool from_blind = false;
     Eigen::Vector3d from = robot.position;
     for (std::uint32_t i = 1; i < segment_.count; ++i) {
       const auto& a = segment_.waypoints[i - 1];
@@ -108,10 +110,13 @@ ReplanReason LocalExplorer::due(core::Time now, const RobotPose& robot, const Co
       along += std::hypot(b.x_m - a.x_m, b.y_m - a.y_m, b.z_m - a.z_m);
       if (along <= progress) continue;
       const Eigen::Vector3d to(b.x_m, b.y_m, b.z_m);
-      if ((to - robot.position).norm() <= blind) continue;
-      if (have_from && !world.segment_free(from, to)) return ReplanReason::kUnsafe;
-      if (!have_from && !world.segment_free(to, to)) return ReplanReason::kUnsafe;
+      const bool to_blind = (to - robot.position).norm() <= blind;
+      const Eigen::Vector3d& leg_from = have_from ? from : to;
+      const bool ok = (to_blind || (have_from && from_blind)) ? world.segment_clear(leg_from, to)
+                                                              : world.segment_free(leg_from, to);
+      if (!ok) return ReplanReason::kUnsafe;
       from = to;
+      from_blind = to_blind;
       have_from = true;
     }
   }
@@ -201,18 +206,26 @@ void LocalExplorer::iterate(core::Time now, const RobotPose& robot, std::span<co
   view_.nodes = graph_.node_count();
   view_.edges = graph_.edge_count();
 
-  // Frontier nodes (k_nn rule) and their volumetric gain and reward.
-  t = Clock::now();
-  const FrontierNodeCount fc = mark_frontier_nodes(graph_, frontier_index_, world, rays_, robot,
-                                                   options_.steps.frontier_nodes, options_.steps.reward, fnodes_);
-  fnode_count_ = fc.written;
-  latency_.gain.record(since(t));
-  view_.frontier_nodes = static_cast<std::uint32_t>(fnode_count_);
-
-  // DijkstraPathsToFrontierNodes from the robot's node (0).
+  // DijkstraPathsToFrontierNodes from the robot's node (0), first: only the
+  // frontier nodes it reaches can be a candidate, and only they get a gain.
   t = Clock::now();
   paths_.run(graph_, 0);
   latency_.dijkstra.record(since(t));
+
+  // Frontier nodes (k_nn rule) and their volumetric gain and reward, within
+  // the gain budget.
+  t = Clock::now();
+  const FrontierNodeCount fc = mark_frontier_nodes(graph_, frontier_index_, world, rays_, robot,
+                                                   options_.steps.frontier_nodes, options_.steps.reward, fnodes_,
+                                                   &paths_);
+  fnode_count_ = fc.written;
+  latency_.gain.record(since(t));
+  view_.frontier_nodes = static_cast<std::uint32_t>(fc.found);
+  view_.gain_nodes = static_cast<std::uint32_t>(fc.written);
+  view_.unreachable_frontier_nodes = static_cast<std::uint32_t>(fc.unreachable);
+  view_.over_budget_frontier_nodes = static_cast<std::uint32_t>(fc.over_budget);
+  view_.no_gain_frontier_nodes = static_cast<std::uint32_t>(fc.no_gain);
+  counters_.gain_over_budget += fc.over_budget;
 
   // ComputeCandidatePath, SegmentPath, RefinePathSegment.
   t = Clock::now();

@@ -39,6 +39,8 @@ void check(const LocalExploreOptions& o, const Report& report) {
   range("frontier_nodes.k_nn", f.k_nn, 0.0, 100000.0);
   range("frontier_nodes.radius_m", f.radius_m, 0.05, 20.0);
   range("frontier_nodes.max_frontiers", static_cast<double>(f.max_frontiers), 1.0, 1 << 24);
+  range("frontier_nodes.max_gain_nodes", f.max_gain_nodes, 1.0, 20000.0);
+  range("frontier_nodes.min_unknown_voxels", f.min_unknown_voxels, 0.0, 1000000.0);
   try {
     map::validate(f.gain_rays);
   } catch (const std::invalid_argument& e) {
@@ -84,6 +86,8 @@ void read_config(Node& node, LocalExploreOptions& out) {
   f.get("k_nn", out.frontier_nodes.k_nn);
   f.get("radius_m", out.frontier_nodes.radius_m);
   f.get("max_frontiers", out.frontier_nodes.max_frontiers);
+  f.get("max_gain_nodes", out.frontier_nodes.max_gain_nodes);
+  f.get("min_unknown_voxels", out.frontier_nodes.min_unknown_voxels);
   Node& gr = f.child("gain_rays");
   map::GainRayOptions& g = out.frontier_nodes.gain_rays;
   gr.get("range_m", g.range_m);

@@ -31,23 +31,55 @@ double local_reward(const map::VolumetricGain& gain, const Eigen::Vector3d& node
 FrontierNodeCount mark_frontier_nodes(const graph::Graph& g, const graph::PointIndex& frontiers,
                                       const map::WorldModel& world, const map::GainRays& rays, const RobotPose& robot,
                                       const FrontierNodeOptions& options, const RewardOptions& weights,
-                                      std::span<FrontierNode> out) noexcept {
+                                      std::span<FrontierNode> out, const graph::ShortestPaths* paths) noexcept {
   FrontierNodeCount c;
   if (frontiers.size() == 0) return c;
+  // NearestNeighboursLookup: every node, into `out` in id order.
+  std::size_t n_out = 0;
   for (graph::NodeId n = 0; n < g.node_count(); ++n) {
-    const Eigen::Vector3d& p = g.position(n);
-    const std::size_t near = frontiers.count_within(p, options.radius_m);
+    const std::size_t near = frontiers.count_within(g.position(n), options.radius_m);
     if (near <= options.k_nn) continue;
     ++c.found;
-    if (c.written >= out.size()) continue;
-    FrontierNode& f = out[c.written++];
-    f.node = n;
-    f.frontiers = static_cast<std::uint32_t>(near);
+    if (paths != nullptr && !paths->reached(n)) {
+      ++c.unreachable;
+      continue;
+    }
+    if (n_out >= out.size()) {
+      ++c.dropped;
+      continue;
+    }
+    out[n_out++] = {n, static_cast<std::uint32_t>(near), {}, 0.0};
+  }
+  // The gain budget: the nodes with the most frontier voxels, back in id order.
+  const std::size_t budget = options.max_gain_nodes;
+  if (n_out > budget) {
+    const auto more = [](const FrontierNode& a, const FrontierNode& b) {
+      return a.frontiers != b.frontiers ? a.frontiers > b.frontiers : a.node < b.node;
+    };
+    std::nth_element(out.begin(), out.begin() + static_cast<std::ptrdiff_t>(budget),
+                     out.begin() + static_cast<std::ptrdiff_t>(n_out), more);
+    std::sort(out.begin(), out.begin() + static_cast<std::ptrdiff_t>(budget),
+              [](const FrontierNode& a, const FrontierNode& b) { return a.node < b.node; });
+    c.over_budget = n_out - budget;
+    n_out = budget;
+  }
+  // ComputeVolumetricGain and equation 2; nodes without gain (fewer than
+  // min_unknown_voxels unknown voxels in sight) are dropped, order kept.
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < n_out; ++i) {
+    FrontierNode f = out[i];
+    const Eigen::Vector3d& p = g.position(f.node);
     const Eigen::Vector3d d = p - robot.position;
     const double yaw = d.head<2>().squaredNorm() > 1e-12 ? std::atan2(d.y(), d.x()) : robot.yaw_rad;
     f.gain = world.ray_gain(p, yaw, rays);
+    if (f.gain.unknown < options.min_unknown_voxels) {
+      ++c.no_gain;
+      continue;
+    }
     f.reward = local_reward(f.gain, p, robot, weights);
+    out[kept++] = f;
   }
+  c.written = kept;
   return c;
 }
 

@@ -183,14 +183,15 @@ ConnectStats SubGraphBuilder::form_connections(graph::Graph& g, const map::World
       }
       // The robot stands in its own body volume, and around it the lidar's
       // blind zone is unknown by geometry (above and below its vertical
-      // field of view): an edge from node 0 is checked along its centre line
-      // over the first robot_blind_zone_m (known free voxels, nothing
-      // occupied), and with the robot radius beyond.
+      // field of view): over the first robot_blind_zone_m an edge from node
+      // 0 needs its centre line known free and no occupied voxel within the
+      // robot radius (unknown ones pass: segment_clear); beyond, the full
+      // check with the robot radius.
       Eigen::Vector3d from = positions_[i];
       if (i == 0) {
         const double blind = std::min(options_.connections.robot_blind_zone_m, candidates_[c].distance);
         const Eigen::Vector3d cut = from + (positions_[j] - from).normalized() * blind;
-        if (!world.line_free(from, cut)) {
+        if (!world.line_free(from, cut) || !world.segment_clear(from, cut)) {
           ++st.rejected_collision;
           continue;
         }

@@ -18,6 +18,7 @@
 #include <filesystem>
 #include <sstream>
 
+#include "ray_walk.hpp"
 #include "stage/map/world_model.hpp"
 
 namespace stage::map {
@@ -68,26 +69,15 @@ bool write_all(int fd, const std::string& data) {
   return true;
 }
 
-}  // namespace
-
-CheckpointResult WorldModel::save_checkpoint(const std::string& path) {
-  flush();
-  std::ostringstream tree_stream(std::ios::binary);
-  if (!tree_->write(tree_stream)) return {false, "checkpoint " + path + ": OcTree::write failed"};
-  std::string payload = std::move(tree_stream).str();
-  const std::size_t tree_bytes = payload.size();
-  std::uint64_t frontier_count = 0;
-  frontiers_.for_each([&](std::uint64_t packed) {
-    const octomap::OcTreeKey k = unpack_key(packed);
-    for (int i = 0; i < 3; ++i) put<std::uint16_t>(payload, k.k[i]);
-    ++frontier_count;
-  });
-
+// Writes header + payload (the .ot stream, then `frontier_count` packed
+// keys already appended) atomically to `path`.
+CheckpointResult write_checkpoint_file(const std::string& path, double resolution_m, std::string payload,
+                                       std::size_t tree_bytes, std::uint64_t frontier_count) {
   std::string header;
   header.append(kMagic, sizeof(kMagic));
   put<std::uint32_t>(header, kVersion);
   put<std::uint32_t>(header, static_cast<std::uint32_t>(kHeaderBytes));
-  put<double>(header, config_.resolution_m);
+  put<double>(header, resolution_m);
   put<std::uint64_t>(header, tree_bytes);
   put<std::uint64_t>(header, frontier_count);
   put<std::uint32_t>(header, crc32_of(payload.data(), payload.size()));
@@ -118,6 +108,71 @@ CheckpointResult WorldModel::save_checkpoint(const std::string& path) {
     if (!synced) return {false, "checkpoint " + path + ": directory fsync failed: " + errno_text()};
   }
   return {true, {}};
+}
+
+}  // namespace
+
+CheckpointResult WorldModel::save_checkpoint(const std::string& path) {
+  flush();
+  std::ostringstream tree_stream(std::ios::binary);
+  if (!tree_->write(tree_stream)) return {false, "checkpoint " + path + ": OcTree::write failed"};
+  std::string payload = std::move(tree_stream).str();
+  const std::size_t tree_bytes = payload.size();
+  std::uint64_t frontier_count = 0;
+  frontiers_.for_each([&](std::uint64_t packed) {
+    const octomap::OcTreeKey k = unpack_key(packed);
+    for (int i = 0; i < 3; ++i) put<std::uint16_t>(payload, k.k[i]);
+    ++frontier_count;
+  });
+  return write_checkpoint_file(path, config_.resolution_m, std::move(payload), tree_bytes, frontier_count);
+}
+
+CheckpointResult WorldModel::save_checkpoint_region(const std::string& path, const Eigen::Vector3d& lo,
+                                                    const Eigen::Vector3d& hi) {
+  if (!lo.allFinite() || !hi.allFinite() || (lo.array() > hi.array()).any()) {
+    return {false, "checkpoint " + path + ": the region's corners must be finite and ordered"};
+  }
+  flush();
+  octomap::OcTreeKey klo;
+  octomap::OcTreeKey khi;
+  if (!detail::key_checked(*tree_, lo.x(), lo.y(), lo.z(), klo) ||
+      !detail::key_checked(*tree_, hi.x(), hi.y(), hi.z(), khi)) {
+    return {false, "checkpoint " + path + ": the region leaves the map's key range"};
+  }
+  octomap::OcTree crop(config_.resolution_m);
+  const unsigned max_depth = tree_->getTreeDepth();
+  for (auto it = tree_->begin_leafs_bbx(klo, khi), end = tree_->end_leafs_bbx(); it != end; ++it) {
+    // A pruned leaf above the finest depth covers side^3 voxels from its
+    // lower corner (getIndexKey); copy those inside the region.
+    const octomap::OcTreeKey base = it.getIndexKey();
+    const int side = 1 << (max_depth - it.getDepth());
+    const float value = it->getLogOdds();
+    for (int dx = 0; dx < side; ++dx)
+      for (int dy = 0; dy < side; ++dy)
+        for (int dz = 0; dz < side; ++dz) {
+          const int x = base.k[0] + dx, y = base.k[1] + dy, z = base.k[2] + dz;
+          if (x < klo.k[0] || x > khi.k[0] || y < klo.k[1] || y > khi.k[1] || z < klo.k[2] || z > khi.k[2]) continue;
+          crop.setNodeValue(octomap::OcTreeKey(static_cast<octomap::key_type>(x), static_cast<octomap::key_type>(y),
+                                               static_cast<octomap::key_type>(z)),
+                            value, /*lazy_eval=*/true);
+        }
+  }
+  crop.updateInnerOccupancy();
+  crop.prune();
+  std::ostringstream tree_stream(std::ios::binary);
+  if (!crop.write(tree_stream)) return {false, "checkpoint " + path + ": OcTree::write failed"};
+  std::string payload = std::move(tree_stream).str();
+  const std::size_t tree_bytes = payload.size();
+  std::uint64_t frontier_count = 0;
+  frontiers_.for_each([&](std::uint64_t packed) {
+    const octomap::OcTreeKey k = unpack_key(packed);
+    for (int i = 0; i < 3; ++i) {
+      if (k.k[i] < klo.k[i] || k.k[i] > khi.k[i]) return;
+    }
+    for (int i = 0; i < 3; ++i) put<std::uint16_t>(payload, k.k[i]);
+    ++frontier_count;
+  });
+  return write_checkpoint_file(path, config_.resolution_m, std::move(payload), tree_bytes, frontier_count);
 }
 
 CheckpointResult WorldModel::load_checkpoint(const std::string& path) {
@@ -184,6 +239,7 @@ CheckpointResult WorldModel::load_checkpoint(const std::string& path) {
   }
   reset_window();
   scans_since_flush_ = 0;
+  ++revision_;
   return {true, {}};
 }
 

@@ -97,6 +97,7 @@ WorldModel::WorldModel(const MapConfig& config)
   outside_hit_.reserve(config_.max_outside_keys);
   rays_.resize(config_.max_points_per_scan);
   cluster_queue_.reserve(config_.max_frontiers);
+  sphere_memo_.assign(kSphereMemoSlots, SphereMemo{});
   node_cap_ = std::min(config_.max_tree_nodes, config_.max_memory_mb * (std::size_t{1} << 20) / kBytesPerNodeEstimate);
   build_offsets();
 }
@@ -433,6 +434,7 @@ IntegrateStatus WorldModel::insert_rays(std::span<const WorldRay> rays) noexcept
   IntegrateStatus st;
   changed_.clear();
   if (rays.empty()) return st;
+  ++revision_;  // every memoised query answer is stale from here on
 
   // Window placement / scrolling around the sensor.
   octomap::OcTreeKey sensor_key;
@@ -720,6 +722,14 @@ RayHit WorldModel::cast_ray(const Eigen::Vector3d& origin, const Eigen::Vector3d
 }
 
 bool WorldModel::segment_free(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const noexcept {
+  return sweep_sphere(a, b, config_.unknown_traversable ? kSphereOccupied : kSphereOccupied | kSphereUnknown);
+}
+
+bool WorldModel::segment_clear(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const noexcept {
+  return sweep_sphere(a, b, kSphereOccupied);
+}
+
+bool WorldModel::sweep_sphere(const Eigen::Vector3d& a, const Eigen::Vector3d& b, std::uint8_t blocking) const noexcept {
   if (!a.allFinite() || !b.allFinite()) return false;
   const double res = config_.resolution_m;
   const double length = (b - a).norm();
@@ -734,13 +744,28 @@ bool WorldModel::segment_free(const Eigen::Vector3d& a, const Eigen::Vector3d& b
     if (have_prev && k == prev) continue;
     prev = k;
     have_prev = true;
-    for (const auto& d : robot_offsets_) {
-      const Occupancy s = state(offset_key(k, d));
-      if (s == Occupancy::kOccupied) return false;
-      if (s == Occupancy::kUnknown && !config_.unknown_traversable) return false;
-    }
+    if ((sphere_flags(k) & blocking) != 0) return false;
   }
   return true;
+}
+
+std::uint8_t WorldModel::sphere_flags(const octomap::OcTreeKey& center) const noexcept {
+  const std::uint64_t packed = pack_key(center);
+  // Multiplicative hash of the packed key; the top 16 bits index the slots.
+  const std::size_t slot = static_cast<std::size_t>((packed * 0x9E3779B97F4A7C15ULL) >> 48) & (kSphereMemoSlots - 1);
+  SphereMemo& m = sphere_memo_[slot];
+  if (m.key == packed && m.revision == revision_) return m.flags;
+  std::uint8_t flags = 0;
+  for (const auto& d : robot_offsets_) {
+    const Occupancy s = state(offset_key(center, d));
+    if (s == Occupancy::kOccupied) {
+      flags |= kSphereOccupied;
+      break;  // blocks every check: the rest does not matter
+    }
+    if (s == Occupancy::kUnknown) flags |= kSphereUnknown;
+  }
+  m = {packed, revision_, flags};
+  return flags;
 }
 
 bool WorldModel::line_free(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const noexcept {

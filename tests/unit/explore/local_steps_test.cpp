@@ -5,6 +5,8 @@
 // reachability, ties), SegmentPath, and the options' strict reader.
 #include <gtest/gtest.h>
 
+#include <array>
+
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
@@ -109,6 +111,74 @@ TEST(MarkFrontierNodes, KnnRuleSelectsNodesAndComputesTheirGain) {
   const FrontierNodeCount full = mark_frontier_nodes(g, index, world, rays, robot, o, unit_weights(), std::span<FrontierNode>(out.data(), 1));
   EXPECT_EQ(full.found, 2u);
   EXPECT_EQ(full.written, 1u);
+  EXPECT_EQ(full.dropped, 1u);
+}
+
+// The gain budget and the reachability filter (docs/local_exploration.md,
+// "Gain budget"): nodes the paths do not reach get no gain; of the rest, the
+// max_gain_nodes with the most frontier voxels (ties: lower id), in id order.
+TEST(MarkFrontierNodes, GainBudgetKeepsNodesWithMostFrontiersAndSkipsUnreachable) {
+  graph::Graph g(graph::GraphCapacity{8, 4});
+  g.add_node({0.0, 0.0, 1.0});  // 0: robot, no frontier near
+  // Nodes 1..4 along +x, 3 m apart, with 9, 7, 8, 7 frontier voxels around
+  // them; node 5 has 12 but is not connected to the robot.
+  const std::array<int, 5> counts{9, 7, 8, 7, 12};
+  std::vector<Eigen::Vector3f> pts;
+  for (int n = 0; n < 5; ++n) {
+    const float x = n < 4 ? 3.0f * static_cast<float>(n + 1) : 0.0f;
+    const float y = n < 4 ? 0.0f : 6.0f;
+    g.add_node({x, y, 1.0});
+    for (int i = 0; i < counts[static_cast<std::size_t>(n)]; ++i) {
+      pts.emplace_back(x + 0.05f * static_cast<float>(i % 4), y + 0.05f * static_cast<float>(i / 4), 1.0f);
+    }
+  }
+  g.add_edge(0, 1, 3.0F);
+  g.add_edge(1, 2, 3.0F);
+  g.add_edge(2, 3, 3.0F);
+  g.add_edge(3, 4, 3.0F);
+  graph::ShortestPaths paths(8);
+  paths.run(g, 0);
+  graph::PointIndex index(64);
+  index.build(pts);
+  const map::WorldModel world(void_config());
+  const map::GainRays rays{map::GainRayOptions{}};
+  FrontierNodeOptions o;
+  o.k_nn = 5;
+  o.radius_m = 1.0;
+  o.max_gain_nodes = 2;
+  const RobotPose robot{{0.0, 0.0, 1.0}, 0.0};
+  std::vector<FrontierNode> out(8);
+  const FrontierNodeCount c = mark_frontier_nodes(g, index, world, rays, robot, o, unit_weights(), out, &paths);
+  EXPECT_EQ(c.found, 5u);
+  EXPECT_EQ(c.unreachable, 1u);  // node 5
+  EXPECT_EQ(c.over_budget, 2u);  // nodes 2 and 4 (7 each)
+  ASSERT_EQ(c.written, 2u);
+  EXPECT_EQ(out[0].node, 1u);  // 9 frontiers
+  EXPECT_EQ(out[1].node, 3u);  // 8 frontiers
+  for (std::size_t i = 0; i < c.written; ++i) {
+    EXPECT_GT(out[i].gain.unknown, 0u);
+    EXPECT_DOUBLE_EQ(out[i].reward, local_reward(out[i].gain, g.position(out[i].node), robot, unit_weights()));
+  }
+  // A tie at the budget's edge goes to the lower id: budget 3 takes node 2, not 4.
+  o.max_gain_nodes = 3;
+  const FrontierNodeCount t = mark_frontier_nodes(g, index, world, rays, robot, o, unit_weights(), out, &paths);
+  ASSERT_EQ(t.written, 3u);
+  EXPECT_EQ(out[0].node, 1u);
+  EXPECT_EQ(out[1].node, 2u);
+  EXPECT_EQ(out[2].node, 3u);
+  // Without paths every qualifying node is a candidate for the budget.
+  o.max_gain_nodes = 20000;
+  const FrontierNodeCount all = mark_frontier_nodes(g, index, world, rays, robot, o, unit_weights(), out);
+  EXPECT_EQ(all.written, 5u);
+  EXPECT_EQ(all.unreachable, 0u);
+  EXPECT_EQ(all.over_budget, 0u);
+  EXPECT_EQ(all.no_gain, 0u);
+  // Gain means unknown voxels in sight: with a threshold above what the rays
+  // can count, no node has gain.
+  o.min_unknown_voxels = 1000000;
+  const FrontierNodeCount none = mark_frontier_nodes(g, index, world, rays, robot, o, unit_weights(), out);
+  EXPECT_EQ(none.written, 0u);
+  EXPECT_EQ(none.no_gain, 5u);
 }
 
 // A line 0 - 1 - 2 - 3 along +x, node 4 along +y from 0, node 5 unconnected.

@@ -5,6 +5,7 @@
 // space; the same seed gives the same graph; a full graph is counted.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -208,6 +209,7 @@ TEST(FormConnections, NoEdgeThroughAWallOrAcrossUnknown) {
         const double blind = std::min(ExploreTestBlind(), (other - robot).norm());
         const Eigen::Vector3d cut = robot + (other - robot).normalized() * blind;
         EXPECT_TRUE(half.line_free(robot, cut));
+        EXPECT_TRUE(half.segment_clear(robot, cut));
         EXPECT_TRUE(half.segment_free(cut, other));
       } else {
         EXPECT_TRUE(half.segment_free(a, b));
@@ -215,6 +217,51 @@ TEST(FormConnections, NoEdgeThroughAWallOrAcrossUnknown) {
       EXPECT_GT(std::min(g.position(n).x(), g.position(e.to).x()), -1.8);
     }
   }
+}
+
+// Inside the blind zone an edge from the robot's node still keeps the robot
+// radius from what the map shows occupied (a low box mapped from farther
+// away, beside the robot's way), while unknown voxels there pass
+// (docs/local_exploration.md, "FormConnections").
+TEST(FormConnections, BlindZoneEdgesKeepTheRadiusFromMappedObstacles) {
+  // A 0.35 m high box at x in [1.4, 1.6], y in [0.2, 0.4] on a flat floor.
+  const RayCaster base = room(flat);
+  const RayCaster with_box = [base](const Eigen::Vector3d& o, const Eigen::Vector3d& d) {
+    for (double t = 0.02; t < 20.0; t += 0.02) {
+      const Eigen::Vector3d p = o + t * d;
+      if (p.x() >= 1.4 && p.x() <= 1.6 && p.y() >= 0.2 && p.y() <= 0.4 && p.z() <= 0.35) return t;
+    }
+    return base(o, d);
+  };
+  map::WorldModel world(test_map_config());
+  scan(world, with_box, flat, {-2.0, -1.0});
+  ASSERT_EQ(world.occupancy({1.5, 0.3, 0.3}), map::Occupancy::kOccupied);
+  LocalExploreOptions o;
+  o.connections.robot_blind_zone_m = 3.5;  // the box lies inside it
+  o.connections.max_neighbours = 64;       // edges from the robot in every direction
+  o.sampling.min_node_distance_m = 0.5;
+  SubGraphBuilder builder(o, 1500);
+  graph::Graph g(graph::GraphCapacity{1500, 64});
+  std::mt19937_64 rng(o.sampling.seed);
+  const auto [s, c] = builder.build(box({0.5, 0.0, 0.0}, 3.0, 5.0), world, kLegged, rng, g);
+  ASSERT_GT(g.neighbours(0).size(), 2u);
+  // Distance in x, y from the segment a-b to the box's footprint.
+  const auto to_box = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    double best = std::numeric_limits<double>::infinity();
+    for (int i = 0; i <= 200; ++i) {
+      const Eigen::Vector3d p = a + (b - a) * (i / 200.0);
+      const double dx = std::max({1.4 - p.x(), 0.0, p.x() - 1.6});
+      const double dy = std::max({0.2 - p.y(), 0.0, p.y() - 0.4});
+      best = std::min(best, std::hypot(dx, dy));
+    }
+    return best;
+  };
+  for (const graph::Edge& e : g.neighbours(0)) {
+    // The conservative sphere on 0.2 m voxels keeps at least a voxel less
+    // than the 0.3 m radius; a centre-line check alone lets an edge graze it.
+    EXPECT_GT(to_box(g.position(0), g.position(e.to)), 0.1) << g.position(e.to).transpose();
+  }
+  EXPECT_GT(c.rejected_collision, 0u);
 }
 
 TEST(FormConnections, LeggedEdgesClimbTheRampButNotALedge) {

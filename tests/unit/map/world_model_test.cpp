@@ -3,6 +3,7 @@
 // gain, collision, ground height, memory cap, bad input.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -342,6 +343,11 @@ TEST(WorldModel, SegmentCollisionUsesRobotRadiusAndUnknownRule) {
   aerial_cfg.unknown_traversable = true;
   WorldModel aerial(aerial_cfg);
   EXPECT_TRUE(aerial.segment_free({5.0, 5.0, 1.0}, {6.0, 5.0, 1.0}));
+  // segment_clear: only occupied voxels block, for either robot.
+  EXPECT_TRUE(legged.segment_clear({5.0, 5.0, 1.0}, {6.0, 5.0, 1.0}));
+  EXPECT_TRUE(legged.segment_clear({0.9, -1.0, 1.1}, {0.9, 1.0, 1.1}));
+  EXPECT_FALSE(legged.segment_clear({1.8, -1.0, 1.1}, {1.8, 1.0, 1.1}));
+  EXPECT_FALSE(legged.segment_clear({0.0, 0.0, 1.1}, {3.0, 0.0, 1.1}));
   // Ray cast to the wall.
   const RayHit hit = legged.cast_ray({0.1, 0.1, 1.1}, {1.0, 0.0, 0.0}, 5.0);
   EXPECT_EQ(hit.kind, RayHit::Kind::kOccupied);
@@ -349,6 +355,41 @@ TEST(WorldModel, SegmentCollisionUsesRobotRadiusAndUnknownRule) {
   EXPECT_NEAR(hit.distance_m, 2.0, 1e-6);
   const RayHit up = legged.cast_ray({0.1, 0.1, 1.1}, {0.0, 0.0, 1.0}, 0.6);
   EXPECT_EQ(up.kind, RayHit::Kind::kNone);
+}
+
+// segment_free memoises the robot sphere per centre voxel for one map
+// revision (docs/world_model.md, "Collision checks"): a scan that changes the
+// map must change the answer, and repeated queries agree with the first.
+TEST(WorldModel, SegmentFreeMemoFollowsMapChanges) {
+  WorldModel map(room_config());
+  scan_room(map);
+  const Eigen::Vector3d a(0.9, -1.0, 1.1);
+  const Eigen::Vector3d b(0.9, 1.0, 1.1);
+  ASSERT_TRUE(map.segment_free(a, b));
+  ASSERT_TRUE(map.segment_free(a, b));  // the memoised answer
+  // Random segments inside the room: a second pass (all from the memo) gives
+  // the same answers as the first.
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-1.9, 1.9);
+  std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> segs;
+  for (int i = 0; i < 200; ++i) segs.emplace_back(Eigen::Vector3d(u(rng), u(rng), 1.1), Eigen::Vector3d(u(rng), u(rng), 1.1));
+  std::vector<bool> first;
+  for (const auto& [p, q] : segs) first.push_back(map.segment_free(p, q));
+  for (std::size_t i = 0; i < segs.size(); ++i) EXPECT_EQ(map.segment_free(segs[i].first, segs[i].second), first[i]) << i;
+  EXPECT_GT(std::count(first.begin(), first.end(), true), 0);
+  EXPECT_GT(std::count(first.begin(), first.end(), false), 0);
+  // A wall appears at x = 1.1 (its surface at 1.0): 0.1 m from the segment,
+  // inside the 0.3 m robot radius. The revision moves and the answer follows.
+  const std::uint64_t rev = map.revision();
+  const auto closer = box_room(kRoomLo, Eigen::Vector3d(1.1, 2.1, 2.3));
+  // The voxels there were seen free five times: it takes several hits.
+  ASSERT_TRUE(integrate_static(map, closer, pose_at(0.0, 0.0, 1.1), dense_sensor()).ok);
+  EXPECT_GT(map.revision(), rev);
+  for (int i = 0; i < 10 && map.occupancy({1.1, 0.0, 1.1}) != Occupancy::kOccupied; ++i) {
+    ASSERT_TRUE(integrate_static(map, closer, pose_at(0.0, 0.0, 1.1), dense_sensor()).ok);
+  }
+  ASSERT_EQ(map.occupancy({1.1, 0.0, 1.1}), Occupancy::kOccupied);
+  EXPECT_FALSE(map.segment_free(a, b));
 }
 
 TEST(WorldModel, GroundHeightFindsFloorWithinMaxDrop) {

@@ -6,8 +6,10 @@
 //       bounds, WorldModel::frontiers_in_box, into a kd-tree, PointIndex)
 //   TunePlanningSpace     PlanningSpaceTuner::tune (the last sweep's returns)
 //   SampleNodes, FormConnections, BuildSubGraph   SubGraphBuilder::build
-//   NearestNeighboursLookup + ComputeVolumetricGain   mark_frontier_nodes
 //   DijkstraPathsToFrontierNodes   graph::ShortestPaths::run from node 0
+//       (before the gain: only the nodes it reaches can be a candidate)
+//   NearestNeighboursLookup + ComputeVolumetricGain   mark_frontier_nodes
+//       (at most frontier_nodes.max_gain_nodes nodes get a gain)
 //   ComputeCandidatePath  choose_candidate (equation 2)
 //   SegmentPath           segment_path (length from the visibility)
 //   RefinePathSegment     traversability::SegmentEndRefiner on the grid (legged)
@@ -120,12 +122,18 @@ struct ExploreCounters {
   std::uint64_t no_traversable_end = 0;  ///< RefinePathSegment found no alternative
   std::uint64_t frontiers_dropped = 0;   ///< beyond the frontier buffer
   std::uint64_t nodes_dropped = 0, edges_dropped = 0;
+  std::uint64_t gain_over_budget = 0;    ///< frontier nodes left without a gain by the budget
 };
 
 /// The last iteration, for reports and pictures.
 struct IterationView {
   PlanningSpace space{};
-  std::uint32_t nodes = 0, edges = 0, frontier_nodes = 0;
+  std::uint32_t nodes = 0, edges = 0;
+  std::uint32_t frontier_nodes = 0;               ///< nodes passing the k_nn rule
+  std::uint32_t gain_nodes = 0;                   ///< of which have gain (reachable, in the budget, unknown in sight)
+  std::uint32_t unreachable_frontier_nodes = 0;   ///< not reached from the robot's node
+  std::uint32_t over_budget_frontier_nodes = 0;   ///< beyond frontier_nodes.max_gain_nodes
+  std::uint32_t no_gain_frontier_nodes = 0;       ///< fewer than frontier_nodes.min_unknown_voxels unknown in sight
   std::size_t frontiers = 0;
   Candidate candidate{};
   ReplanReason reason = ReplanReason::kNone;

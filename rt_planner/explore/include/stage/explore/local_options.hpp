@@ -74,6 +74,18 @@ struct FrontierNodeOptions {
   double radius_m = 1.5;
   /// Frontier voxels fetched around the planning space per iteration.
   std::size_t max_frontiers = 65536;
+  /// ComputeVolumetricGain runs for at most this many frontier nodes per
+  /// iteration: the reachable ones with the most frontier voxels within
+  /// radius_m (ties: lower node id). Bounds the iteration's latency in a
+  /// cavern, where hundreds of nodes qualify (docs/local_exploration.md,
+  /// "Gain budget").
+  std::uint32_t max_gain_nodes = 64;
+  /// A frontier node has gain when its rays count at least this many
+  /// unknown voxels (v_u); one with fewer is no candidate: what borders it is
+  /// out of the sensor's sight (a shadow behind a rock, a crack), and going
+  /// there would show nothing new. 30 voxels of 0.2 m are 0.24 m3
+  /// (docs/local_exploration.md, "Gain budget").
+  std::uint32_t min_unknown_voxels = 30;
   /// The rays of the gain (`planner.explore.frontier_nodes.gain_rays`).
   map::GainRayOptions gain_rays{};
 };

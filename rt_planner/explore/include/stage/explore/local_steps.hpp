@@ -37,8 +37,12 @@ struct FrontierNode {
 
 /// Result of mark_frontier_nodes.
 struct FrontierNodeCount {
-  std::size_t written = 0;  ///< frontier nodes in `out`
-  std::size_t found = 0;    ///< frontier nodes found (> written: `out` was full, the rest dropped)
+  std::size_t written = 0;      ///< frontier nodes in `out`, with their gain
+  std::size_t found = 0;        ///< frontier nodes found (more than written: see below)
+  std::size_t unreachable = 0;  ///< not reached by `paths` (no gain computed)
+  std::size_t over_budget = 0;  ///< beyond options.max_gain_nodes (no gain computed)
+  std::size_t no_gain = 0;      ///< fewer than options.min_unknown_voxels unknown voxels in sight
+  std::size_t dropped = 0;      ///< beyond out.size()
 };
 
 /// Volumetric gain term of equation 2:
@@ -57,14 +61,22 @@ double local_reward(const map::VolumetricGain& gain, const Eigen::Vector3d& node
                     const RewardOptions& w) noexcept;
 
 /// The frontier nodes of `g`: nodes with more than options.k_nn frontier
-/// voxels of `frontiers` within options.radius_m. Each gets its
-/// ComputeVolumetricGain along `rays` (headed from the robot towards the
-/// node) and its reward. Node order (ascending id); node 0, the robot, is
-/// included when it qualifies. O(nodes x kd-tree query + frontier nodes x rays).
+/// voxels of `frontiers` within options.radius_m (NearestNeighboursLookup).
+/// With `paths` (DijkstraPathsToFrontierNodes from the robot's node), nodes
+/// it did not reach are skipped: they cannot be a candidate. Of the rest, at
+/// most options.max_gain_nodes, those with the most frontier voxels (ties:
+/// lower id), get their ComputeVolumetricGain along `rays` (headed from the
+/// robot towards the node) and their reward; the others are counted in
+/// over_budget. Written in node order (ascending id); node 0, the robot, is
+/// included when it qualifies. O(nodes x kd-tree query + max_gain_nodes x
+/// rays); no allocation (`out` is the scratch of the selection). A node
+/// whose rays count fewer than options.min_unknown_voxels unknown voxels has
+/// no gain: it is not written (counted in no_gain).
 FrontierNodeCount mark_frontier_nodes(const graph::Graph& g, const graph::PointIndex& frontiers,
                                       const map::WorldModel& world, const map::GainRays& rays, const RobotPose& robot,
                                       const FrontierNodeOptions& options, const RewardOptions& weights,
-                                      std::span<FrontierNode> out) noexcept;
+                                      std::span<FrontierNode> out,
+                                      const graph::ShortestPaths* paths = nullptr) noexcept;
 
 /// The chosen candidate of ComputeCandidatePath.
 struct Candidate {

@@ -162,7 +162,17 @@ class WorldModel {
                   bool stop_at_unknown = true) const noexcept;
   /// True when a sphere of config.robot_radius_m swept from a to b touches no
   /// occupied voxel (and no unknown one unless config.unknown_traversable).
+  /// The sphere's answer per centre voxel is memoised for the current map
+  /// revision (docs/world_model.md, "Collision checks"): the edges of one
+  /// sub-graph cross the same voxels many times.
   bool segment_free(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const noexcept;
+  /// As segment_free, but only occupied voxels block (unknown ones pass,
+  /// whatever config.unknown_traversable says): the check of the part of a
+  /// path inside the lidar's blind zone around the robot, where the map
+  /// cannot show the floor and the body's surroundings yet, but obstacles
+  /// mapped from farther away must still keep the robot radius
+  /// (docs/local_exploration.md, "FormConnections").
+  bool segment_clear(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const noexcept;
   /// True when every voxel the line a -> b passes through is known free (no
   /// robot radius; within robot_radius_m of `a`, where the robot is, unknown
   /// voxels pass too): the check of the part of an edge that lies in the
@@ -214,6 +224,11 @@ class WorldModel {
 
   /// Flushes, then writes M_G (.ot stream) and the frontier set atomically.
   CheckpointResult save_checkpoint(const std::string& path);
+  /// The same for the region [lo, hi] (world, ordered corners) only: the
+  /// voxels and frontiers inside it (map excerpts for benchmarks and bug
+  /// reports; docs/world_model.md, "Checkpoints").
+  CheckpointResult save_checkpoint_region(const std::string& path, const Eigen::Vector3d& lo,
+                                          const Eigen::Vector3d& hi);
   /// Replaces M_G and the frontier set from a checkpoint; on any error
   /// (missing, truncated, CRC mismatch, other resolution) the current map
   /// stays as it was and the message says why.
@@ -224,6 +239,9 @@ class WorldModel {
   /// M_G. Voxels still dirty in M_L are not in it until flush().
   const octomap::OcTree& tree() const noexcept { return *tree_; }
   const MapStats& stats() const noexcept { return stats_; }
+  /// Changes with every integration and checkpoint load: two queries under
+  /// the same revision see the same map.
+  std::uint64_t revision() const noexcept { return revision_; }
   /// OcTree::memoryUsage() (walks the tree: not real-time safe).
   std::size_t memory_usage_bytes() const { return tree_->memoryUsage(); }
   /// The node cap derived from max_tree_nodes and max_memory_mb.
@@ -315,6 +333,20 @@ class WorldModel {
   std::vector<std::array<std::int16_t, 3>> gain_spans_;    // the sphere as (dx, dy, half z-run)
   int gain_reach_ = 0;                                      // sphere radius [voxels]
   std::vector<std::array<std::int16_t, 3>> robot_offsets_; // sphere of robot_radius_m
+  // Direct-mapped memo of the robot-sphere check per centre voxel, valid for
+  // one revision (segment_free; mutable like the M_L cache).
+  static constexpr std::uint8_t kSphereOccupied = 1;  // an occupied voxel in the sphere
+  static constexpr std::uint8_t kSphereUnknown = 2;   // an unknown voxel in the sphere
+  struct SphereMemo {
+    std::uint64_t key = ~std::uint64_t{0};
+    std::uint64_t revision = 0;
+    std::uint8_t flags = 0;  // kSphereOccupied | kSphereUnknown
+  };
+  static constexpr std::size_t kSphereMemoSlots = std::size_t{1} << 16;
+  mutable std::vector<SphereMemo> sphere_memo_;
+  std::uint64_t revision_ = 1;
+  std::uint8_t sphere_flags(const octomap::OcTreeKey& center) const noexcept;
+  bool sweep_sphere(const Eigen::Vector3d& a, const Eigen::Vector3d& b, std::uint8_t blocking) const noexcept;
 
   MapStats stats_;
 };
