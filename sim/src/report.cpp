@@ -201,9 +201,19 @@ constexpr int kMarginPx = 30;
 constexpr int kLegendWidthPx = 230;
 constexpr int kBottomPx = 50;
 constexpr int kLegendRowPx = 22;
-constexpr int kLegendRows = 12;
-constexpr int kLegendHeightPx = 40 + kLegendRows * kLegendRowPx;
 constexpr double kPadM = 1.0;
+
+/// Rows of the legend: the swatches draw_legend draws for these inputs and
+/// the three text lines under them.
+int legend_rows(const TopDownInputs& in) {
+  int rows = 9 + 3;  // 9 swatches always drawn; the slice (up to 2 lines), the axes
+  if (in.terrain) rows += 4;
+  for (const bool drawn : {!in.subgraph_edges.empty(), !in.subgraph_nodes.empty(),
+                           !in.frontier_nodes.empty(), !in.chosen_path.empty()}) {
+    if (drawn) ++rows;
+  }
+  return rows;
+}
 
 }  // namespace
 
@@ -425,13 +435,14 @@ TopDownLayout topdown_layout(const TopDownInputs& in) {
   for (const auto& p : in.route_waypoints) grow(p);
   for (const auto& p : in.frontiers) grow(p);
   for (const auto& p : in.collisions) grow(p);
-  for (const auto& e : in.graph_edges) {
-    grow(e.first);
-    grow(e.second);
-  }
-  for (const auto& e : in.removed_edges) {
-    grow(e.first);
-    grow(e.second);
+  for (const auto& p : in.subgraph_nodes) grow(p);
+  for (const auto& p : in.frontier_nodes) grow(p);
+  for (const auto& p : in.chosen_path) grow(p);
+  for (const auto* edges : {&in.graph_edges, &in.removed_edges, &in.subgraph_edges}) {
+    for (const auto& e : *edges) {
+      grow(e.first);
+      grow(e.second);
+    }
   }
   if (!(min_x <= max_x)) {
     min_x = -5.0;
@@ -457,8 +468,8 @@ TopDownLayout topdown_layout(const TopDownInputs& in) {
   l.map_width_px = std::max(1, static_cast<int>(std::ceil(w_m * ppm)));
   l.map_height_px = std::max(1, static_cast<int>(std::ceil(h_m * ppm)));
   l.width_px = l.map_x0_px + l.map_width_px + kMarginPx + kLegendWidthPx + kMarginPx;
-  l.height_px =
-      std::max(l.map_y0_px + l.map_height_px + kBottomPx, kLegendHeightPx + 2 * kMarginPx);
+  l.height_px = std::max(l.map_y0_px + l.map_height_px + kBottomPx,
+                         40 + legend_rows(in) * kLegendRowPx + 2 * kMarginPx);
 
   // The z slice.
   if (in.z_range_m && std::isfinite(in.z_range_m->first) && std::isfinite(in.z_range_m->second)) {
@@ -579,6 +590,38 @@ cv::Point px(const TopDownLayout& l, const Eigen::Vector3d& p) {
   return {u, v};
 }
 
+void draw_edges(cv::Mat& img, const TopDownLayout& l,
+                const std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>>& edges,
+                colors::Bgr colour, int thickness) {
+  for (const auto& [a, b] : edges) {
+    if (finite2(a) && finite2(b))
+      cv::line(img, px(l, a), px(l, b), bgr(colour), thickness, cv::LINE_8);
+  }
+}
+
+/// The points as one polyline (repeated pixels dropped; a single pixel as a dot).
+void draw_polyline(cv::Mat& img, const TopDownLayout& l, const std::vector<Eigen::Vector3d>& points,
+                   colors::Bgr colour, int thickness) {
+  std::vector<cv::Point> poly;
+  poly.reserve(points.size());
+  for (const auto& p : points) {
+    if (!finite2(p)) continue;
+    const cv::Point q = px(l, p);
+    if (poly.empty() || poly.back() != q) poly.push_back(q);
+  }
+  if (poly.size() == 1) {
+    cv::circle(img, poly.front(), std::max(1, thickness / 2), bgr(colour), cv::FILLED, cv::LINE_8);
+  } else if (poly.size() > 1) {
+    cv::polylines(img, poly, false, bgr(colour), thickness, cv::LINE_8);
+  }
+}
+
+/// A frontier node: a filled disc with a black ring (7 px across).
+void draw_frontier_node(cv::Mat& img, cv::Point p) {
+  cv::circle(img, p, 3, kBlack, cv::FILLED, cv::LINE_8);
+  cv::circle(img, p, 2, bgr(colors::kFrontierNode), cv::FILLED, cv::LINE_8);
+}
+
 cv::Scalar class_bgr(std::uint8_t cls) {
   const auto c = traversability::class_colour_bgr(static_cast<traversability::TerrainClass>(cls));
   return {static_cast<double>(c[0]), static_cast<double>(c[1]), static_cast<double>(c[2])};
@@ -609,7 +652,7 @@ void draw_terrain(cv::Mat& img, const TopDownLayout& l, const TerrainLayer& t) {
   blended.copyTo(img, mask);
 }
 
-void draw_legend(cv::Mat& img, const TopDownLayout& l, bool terrain) {
+void draw_legend(cv::Mat& img, const TopDownLayout& l, const TopDownInputs& in) {
   const int x0 = l.map_x0_px + l.map_width_px + kMarginPx;
   int y = l.map_y0_px + 10;
   text(img, "legend", x0, y, kBlack, 0.55);
@@ -636,6 +679,15 @@ void draw_legend(cv::Mat& img, const TopDownLayout& l, bool terrain) {
   row("explored occupied", box(colors::kExploredOccupied));
   row("global graph edge", line(colors::kGraphEdge, 1));
   row("removed edge", line(colors::kRemovedEdge, 2));
+  if (!in.subgraph_edges.empty()) row("local sub-graph edge", line(colors::kSubGraphEdge, 1));
+  if (!in.subgraph_nodes.empty()) {
+    row("local sub-graph node", [&](cv::Point p) {
+      cv::circle(img, p, 1, bgr(colors::kSubGraphNode), cv::FILLED, cv::LINE_8);
+    });
+  }
+  if (!in.frontier_nodes.empty())
+    row("frontier node", [&](cv::Point p) { draw_frontier_node(img, p); });
+  if (!in.chosen_path.empty()) row("path to chosen node", line(colors::kChosenPath, 4));
   row("trajectory", line(colors::kTrajectory, 2));
   row("route waypoint",
       [&](cv::Point p) { cv::circle(img, p, 5, bgr(colors::kWaypoint), 2, cv::LINE_8); });
@@ -644,7 +696,7 @@ void draw_legend(cv::Mat& img, const TopDownLayout& l, bool terrain) {
   row("collision", [&](cv::Point p) {
     cv::drawMarker(img, p, bgr(colors::kCollision), cv::MARKER_CROSS, 12, 2, cv::LINE_8);
   });
-  if (terrain) {
+  if (in.terrain) {
     const auto cls_box = [&img](std::uint8_t c) {
       return [&img, c](cv::Point p) {
         cv::rectangle(img, cv::Rect(p.x - 8, p.y - 6, 16, 12), class_bgr(c), cv::FILLED);
@@ -696,29 +748,22 @@ void write_map_topdown_png(const TopDownInputs& in, const std::string& path) {
                 cv::Rect(l.map_x0_px - 1, l.map_y0_px - 1, l.map_width_px + 2, l.map_height_px + 2),
                 kGrey, 1);
 
-  for (const auto& [a, b] : in.graph_edges) {
-    if (finite2(a) && finite2(b))
-      cv::line(img, px(l, a), px(l, b), bgr(colors::kGraphEdge), 1, cv::LINE_8);
-  }
-  for (const auto& [a, b] : in.removed_edges) {
-    if (finite2(a) && finite2(b))
-      cv::line(img, px(l, a), px(l, b), bgr(colors::kRemovedEdge), 2, cv::LINE_8);
+  draw_edges(img, l, in.graph_edges, colors::kGraphEdge, 1);
+  draw_edges(img, l, in.removed_edges, colors::kRemovedEdge, 2);
+  // The explore mission's last local plan: over the map, under the trajectory.
+  draw_edges(img, l, in.subgraph_edges, colors::kSubGraphEdge, 1);
+  for (const auto& n : in.subgraph_nodes) {
+    if (finite2(n))
+      cv::circle(img, px(l, n), 1, bgr(colors::kSubGraphNode), cv::FILLED, cv::LINE_8);
   }
   for (const auto& f : in.frontiers) {
     if (finite2(f)) cv::circle(img, px(l, f), 1, bgr(colors::kFrontier), cv::FILLED, cv::LINE_8);
   }
-  std::vector<cv::Point> poly;
-  poly.reserve(in.trajectory.size());
-  for (const auto& p : in.trajectory) {
-    if (!finite2(p)) continue;
-    const cv::Point q = px(l, p);
-    if (poly.empty() || poly.back() != q) poly.push_back(q);
+  for (const auto& f : in.frontier_nodes) {
+    if (finite2(f)) draw_frontier_node(img, px(l, f));
   }
-  if (poly.size() == 1) {
-    cv::circle(img, poly.front(), 1, bgr(colors::kTrajectory), cv::FILLED, cv::LINE_8);
-  } else if (poly.size() > 1) {
-    cv::polylines(img, poly, false, bgr(colors::kTrajectory), 2, cv::LINE_8);
-  }
+  draw_polyline(img, l, in.chosen_path, colors::kChosenPath, 4);
+  draw_polyline(img, l, in.trajectory, colors::kTrajectory, 2);
   for (const auto& w : in.route_waypoints) {
     if (finite2(w)) cv::circle(img, px(l, w), 5, bgr(colors::kWaypoint), 2, cv::LINE_8);
   }
@@ -726,7 +771,7 @@ void write_map_topdown_png(const TopDownInputs& in, const std::string& path) {
     if (finite2(c))
       cv::drawMarker(img, px(l, c), bgr(colors::kCollision), cv::MARKER_CROSS, 12, 2, cv::LINE_8);
   }
-  draw_legend(img, l, in.terrain.has_value());
+  draw_legend(img, l, in);
   draw_scale_bar(img, l);
   write_png(img, path);
 }

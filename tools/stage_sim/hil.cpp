@@ -612,6 +612,8 @@ RunResult run_hil(const Scenario& sc, const RunOptions& options, std::ostream& o
     frontiers = frontier_centroids(*m);
     explored = &m->tree();
   }
+  // No local plan layers: the sub-graph lives in stage_planner's process
+  // (docs/simulator.md "Report directory").
   rec.write(r, explored, frontiers, layer ? &*layer : nullptr);
   return result;
 }

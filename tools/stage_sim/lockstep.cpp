@@ -415,7 +415,9 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
   world.flush();
   std::vector<Eigen::Vector3d> frontiers;
   frontiers = frontier_centroids(world);
-  rec.write(r, &world.tree(), frontiers, layer ? &*layer : nullptr);
+  // The planner's last local plan goes onto map_topdown.png (hil: it lives
+  // in stage_planner, not drawn; docs/simulator.md "Report directory").
+  rec.write(r, &world.tree(), frontiers, layer ? &*layer : nullptr, core.explorer());
   return result;
 }
 

@@ -1,6 +1,7 @@
 // Run recording shared by stage_sim's modes (see run_common.hpp).
 #include "run_common.hpp"
 
+#include "stage/explore/local_explorer.hpp"
 #include "stage/traversability/snapshot.hpp"
 
 #include <algorithm>
@@ -294,9 +295,31 @@ sim::TerrainLayer terrain_layer_from_pgm(const std::string& path, std::int32_t o
   return t;
 }
 
+void add_local_plan(const explore::LocalExplorer& explorer, sim::TopDownInputs& in) {
+  const graph::Graph& g = explorer.sub_graph();
+  in.subgraph_nodes.clear();
+  in.subgraph_edges.clear();
+  in.subgraph_nodes.reserve(g.node_count());
+  in.subgraph_edges.reserve(g.edge_count());
+  for (graph::NodeId n = 0; n < g.node_count(); ++n) {
+    in.subgraph_nodes.push_back(g.position(n));
+    // Every edge sits in both ends' rows: take it from its lower id's row.
+    for (const graph::Edge& e : g.neighbours(n)) {
+      if (n < e.to) in.subgraph_edges.emplace_back(g.position(n), g.position(e.to));
+    }
+  }
+  in.frontier_nodes.clear();
+  for (const explore::FrontierNode& f : explorer.frontier_nodes()) {
+    if (g.valid(f.node)) in.frontier_nodes.push_back(g.position(f.node));
+  }
+  const auto path = explorer.chosen_path();
+  in.chosen_path.assign(path.begin(), path.end());
+}
+
 void RunRecorder::write(sim::RunReport& report, const octomap::OcTree* explored,
                         const std::vector<Eigen::Vector3d>& frontiers,
-                        const sim::TerrainLayer* terrain) const {
+                        const sim::TerrainLayer* terrain,
+                        const explore::LocalExplorer* explorer) const {
   if (explored != nullptr) report.map_accuracy = accuracy_.measure(*explored);
   if (options_.report_dir.empty()) return;
   make_dirs(options_.report_dir);
@@ -310,6 +333,7 @@ void RunRecorder::write(sim::RunReport& report, const octomap::OcTree* explored,
   in.frontiers = frontiers;
   for (const auto& c : plant_.robot().collisions()) in.collisions.push_back(c.position_m);
   if (terrain != nullptr) in.terrain = *terrain;
+  if (explorer != nullptr) add_local_plan(*explorer, in);
   sim::write_map_topdown_png(in, options_.report_dir + "/map_topdown.png");
   sim::write_explored_volume_png(report.series, options_.report_dir + "/explored_volume.png",
                                  report.reachable_volume_m3);

@@ -18,6 +18,10 @@
 #include "stage/sim/map_accuracy.hpp"
 #include "stage/sim/report.hpp"
 
+namespace stage::explore {
+class LocalExplorer;
+}  // namespace stage::explore
+
 namespace stage::sim_tool {
 
 /// How a run ended (report.json "mission_state").
@@ -67,10 +71,12 @@ class RunRecorder {
   /// Compares `explored` (the final map; nullable) with the ground truth
   /// into report.map_accuracy (docs/sim_report.md "Map accuracy"), then
   /// writes report.json and both pictures (with the traversability grid
-  /// `terrain` on map_topdown.png when given) into options.report_dir.
+  /// `terrain` and the explore mission's last local plan, see
+  /// add_local_plan, on map_topdown.png when given) into options.report_dir.
   void write(sim::RunReport& report, const octomap::OcTree* explored,
              const std::vector<Eigen::Vector3d>& frontiers,
-             const sim::TerrainLayer* terrain = nullptr) const;
+             const sim::TerrainLayer* terrain = nullptr,
+             const explore::LocalExplorer* explorer = nullptr) const;
 
  private:
   // One per scene change (and one per re-open), from the start: the map is
@@ -133,6 +139,13 @@ class TerrainEventWatch {
   const sim::SceneTimeline& scene_;
   std::vector<Entry> entries_;
 };
+
+/// The explore mission's last iteration as layers of map_topdown.png
+/// (docs/simulator.md "Report directory"): the sub-graph's nodes and edges
+/// (each undirected edge once), its frontier nodes and the path to the
+/// chosen one, into `in`'s subgraph_nodes, subgraph_edges, frontier_nodes
+/// and chosen_path.
+void add_local_plan(const explore::LocalExplorer& explorer, sim::TopDownInputs& in);
 
 /// The traversability grid as a layer of map_topdown.png.
 sim::TerrainLayer terrain_layer(const traversability::TraversabilityGrid& grid);

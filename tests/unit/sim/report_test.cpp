@@ -1,17 +1,22 @@
 // Run report: report.json round trip with every required key typed right,
 // atomic writes and clear errors; map_topdown.png and explored_volume.png
-// written, readable, sized as laid out, with the drawn items at their
-// projected pixels; empty inputs still give valid pictures.
+// written, readable, sized as laid out, with the drawn items (also the
+// explore mission's local plan) at their projected pixels; empty inputs
+// still give valid pictures.
 #include <gtest/gtest.h>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <limits>
 #include <string>
+#include <tuple>
+#include <utility>
+#include <vector>
 
 #include "stage/sim/report.hpp"
 #include "stage/sim/world.hpp"
@@ -284,17 +289,21 @@ World small_room() {
   return w;
 }
 
-TEST(SimReport, TopDownPictureHasTheLayoutSizeAndTheTrajectoryAtItsPixels) {
-  const World w = small_room();
-  octomap::OcTree explored(0.2);
-  // The explored map saw the floor area x in [1, 3] as free at z = 1 and one
-  // wall voxel column as occupied.
+// The floor area x, y in [1, 3] explored free at z = 1 (0.2 m voxels).
+void add_explored_floor(octomap::OcTree& explored) {
   for (double x = 1.1; x < 3.0; x += 0.2) {
     for (double y = 1.1; y < 3.0; y += 0.2) {
       explored.updateNode(octomap::point3d(static_cast<float>(x), static_cast<float>(y), 1.0F),
                           false);
     }
   }
+}
+
+TEST(SimReport, TopDownPictureHasTheLayoutSizeAndTheTrajectoryAtItsPixels) {
+  const World w = small_room();
+  octomap::OcTree explored(0.2);
+  // The explored map saw the floor area and one wall voxel column as occupied.
+  add_explored_floor(explored);
   explored.updateNode(octomap::point3d(12.1F, 3.1F, 1.0F), true);
 
   TopDownInputs in;
@@ -364,6 +373,113 @@ TEST(SimReport, TopDownPictureHasTheLayoutSizeAndTheTrajectoryAtItsPixels) {
     const auto [u, v] = l.to_pixel(10.0, 1.0);
     EXPECT_TRUE(has_colour(img, u + 5, v, colors::kWaypoint));
   }
+}
+
+// map_topdown.png of `in`, written under `name` and read back (empty when unreadable).
+cv::Mat topdown_png(const TopDownInputs& in, const std::string& name) {
+  const std::string path = temp_path(name);
+  write_map_topdown_png(in, path);
+  return cv::imread(path, cv::IMREAD_COLOR);
+}
+
+// Pixel distance from (u, v) to the segment a-b.
+double pixel_distance(int u, int v, std::pair<int, int> a, std::pair<int, int> b) {
+  const double ax = a.first, ay = a.second, bx = b.first, by = b.second;
+  const double dx = bx - ax, dy = by - ay;
+  const double len2 = dx * dx + dy * dy;
+  const double t = len2 > 0.0 ? std::clamp(((u - ax) * dx + (v - ay) * dy) / len2, 0.0, 1.0) : 0.0;
+  return std::hypot(u - (ax + t * dx), v - (ay + t * dy));
+}
+
+TEST(SimReport, TopDownPictureDrawsTheLocalPlanOverTheMapAndUnderTheTrajectory) {
+  const World w = small_room();
+  octomap::OcTree explored(0.2);
+  add_explored_floor(explored);
+  TopDownInputs base;
+  base.truth = &w;
+  base.explored = &explored;
+  base.trajectory = {Eigen::Vector3d(1, 5, 0), Eigen::Vector3d(10, 5, 0)};
+  base.px_per_m = 20.0;
+
+  // A sub-graph: robot node A, a path A-B-C-D to the chosen frontier node D
+  // (crossing the trajectory at (9, 5)), a side edge A-E over the explored
+  // floor and a second frontier node F off the path.
+  const Eigen::Vector3d a(2, 2, 0), b(6, 2, 0), c(9, 2, 0), d(9, 5.5, 0), e(2, 4, 0), f(4, 4, 0);
+  TopDownInputs in = base;
+  in.subgraph_nodes = {a, b, c, d, e, f};
+  in.subgraph_edges = {{a, b}, {b, c}, {c, d}, {a, e}, {e, f}};
+  in.frontier_nodes = {d, f};
+  in.chosen_path = {a, b, c, d};
+
+  const TopDownLayout lb = topdown_layout(base);
+  const TopDownLayout l = topdown_layout(in);
+  // The local plan lies inside the room: the map area is the same.
+  const auto map_area = [](const TopDownLayout& t) {
+    return std::tie(t.min_x_m, t.max_x_m, t.min_y_m, t.max_y_m, t.px_per_m, t.map_width_px,
+                    t.map_height_px);
+  };
+  EXPECT_EQ(map_area(l), map_area(lb));
+  // Empty local plan fields: the legend keeps its 12 rows (40 + 12 * 22 px
+  // plus the margins); four more rows with them.
+  EXPECT_EQ(lb.height_px, 40 + 12 * 22 + 2 * 30);
+  EXPECT_EQ(l.height_px, lb.height_px + 4 * 22);
+
+  const cv::Mat img = topdown_png(in, "map_local_plan.png");
+  ASSERT_EQ(img.size(), cv::Size(l.width_px, l.height_px));
+  const auto at = [&](double x, double y, colors::Bgr colour, int du = 0, int dv = 0) {
+    const auto [u, v] = l.to_pixel(x, y);
+    return has_colour(img, u + du, v + dv, colour);
+  };
+  // The side edge over the explored floor; its far node a dot on top.
+  EXPECT_TRUE(at(2.0, 2.5, colors::kSubGraphEdge));
+  EXPECT_TRUE(at(2.0, 4.0, colors::kSubGraphNode));
+  // The chosen path, thick (over the edges B-C and C-D).
+  for (const int du : {-1, 0, 1}) {
+    EXPECT_TRUE(at(9.0, 3.5, colors::kChosenPath, du)) << "du " << du;
+    EXPECT_TRUE(at(7.5, 2.0, colors::kChosenPath, 0, du)) << "dv " << du;
+  }
+  // The trajectory over the path where they cross.
+  EXPECT_TRUE(at(9.0, 5.0, colors::kTrajectory));
+  // Frontier nodes: green discs with a black ring; the path over the one it
+  // ends at.
+  EXPECT_TRUE(at(f.x(), f.y(), colors::kFrontierNode));
+  EXPECT_TRUE(at(f.x(), f.y(), colors::kFrontierNode, 2));
+  EXPECT_TRUE(at(f.x(), f.y(), colors::Bgr{0, 0, 0}, 3));  // the ring
+  EXPECT_TRUE(at(d.x(), d.y(), colors::kChosenPath));
+  EXPECT_TRUE(at(d.x(), d.y(), colors::Bgr{0, 0, 0}, 0, -3));  // the ring beyond the path's end
+  // Each layer has its legend swatch.
+  const int legend_x0 = l.map_x0_px + l.map_width_px;
+  const cv::Mat legend = img(cv::Rect(legend_x0, 0, img.cols - legend_x0, img.rows));
+  for (const colors::Bgr colour : {colors::kSubGraphEdge, colors::kSubGraphNode,
+                                   colors::kFrontierNode, colors::kChosenPath}) {
+    EXPECT_GT(count_colour(legend, colour), 0U);
+  }
+
+  // Without the local plan: none of its colours anywhere, and the map area
+  // is the same pixel for pixel away from the local plan's geometry.
+  const cv::Mat img_b = topdown_png(base, "map_no_local_plan.png");
+  ASSERT_EQ(img_b.size(), cv::Size(lb.width_px, lb.height_px));
+  for (const colors::Bgr colour : {colors::kSubGraphEdge, colors::kSubGraphNode,
+                                   colors::kFrontierNode, colors::kChosenPath}) {
+    EXPECT_EQ(count_colour(img_b, colour), 0U);
+  }
+  std::vector<std::pair<std::pair<int, int>, std::pair<int, int>>> segments;
+  for (const auto& [p, q] : in.subgraph_edges) {
+    segments.emplace_back(l.to_pixel(p.x(), p.y()), l.to_pixel(q.x(), q.y()));
+  }
+  std::size_t compared = 0;
+  std::size_t differing = 0;
+  for (int v = l.map_y0_px; v < l.map_y0_px + l.map_height_px; ++v) {
+    for (int u = l.map_x0_px; u < l.map_x0_px + l.map_width_px; ++u) {
+      bool near = false;
+      for (const auto& [p, q] : segments) near = near || pixel_distance(u, v, p, q) <= 8.0;
+      if (near) continue;
+      ++compared;
+      if (img.at<cv::Vec3b>(v, u) != img_b.at<cv::Vec3b>(v, u)) ++differing;
+    }
+  }
+  EXPECT_GT(compared, static_cast<std::size_t>(l.map_width_px * l.map_height_px) / 2);
+  EXPECT_EQ(differing, 0U);
 }
 
 TEST(SimReport, DefaultSliceFollowsTheTrajectoryUpARamp) {

@@ -1,7 +1,8 @@
 // Run report of stage_sim (docs/sim_report.md; docs/simulator.md "Report
 // directory"): report.json (plain structs filled by the simulator,
 // written atomically), map_topdown.png (ground truth, explored map, global
-// graph, trajectory, frontiers, removed edges) and explored_volume.png
+// graph, the explore mission's last local sub-graph, frontier nodes and
+// chosen path, trajectory, frontiers, removed edges) and explored_volume.png
 // (explored volume against time). Keys, units and the pictures' legend:
 // docs/sim_report.md.
 //
@@ -125,6 +126,17 @@ struct TopDownInputs {
   std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> graph_edges;
   std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> removed_edges;
   std::vector<Eigen::Vector3d> collisions;
+  /// The explore mission's last local sub-graph (docs/local_exploration.md):
+  /// its node positions and its edges, each undirected edge once. Drawn over
+  /// the explored map, under the trajectory; empty: not drawn, no legend row.
+  std::vector<Eigen::Vector3d> subgraph_nodes;
+  std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> subgraph_edges;
+  /// Positions of the sub-graph's frontier nodes (highlighted over the
+  /// sub-graph nodes, under the chosen path); empty: not drawn, no legend row.
+  std::vector<Eigen::Vector3d> frontier_nodes;
+  /// The path through the sub-graph to the chosen frontier node, in order
+  /// (robot first); a thick polyline. Empty: not drawn, no legend row.
+  std::vector<Eigen::Vector3d> chosen_path;
   /// z slice [m] of the ground truth and the explored map that is drawn.
   /// Default: a slice that follows the trajectory: at each place from
   /// kSliceLowM to kSliceHighM above the z of the nearest trajectory point
@@ -181,6 +193,10 @@ inline constexpr Bgr kTruthWall{70, 70, 70};           ///< ground-truth occupie
 inline constexpr Bgr kExploredFree{250, 230, 200};     ///< explored free (light blue)
 inline constexpr Bgr kExploredOccupied{170, 110, 40};  ///< explored occupied (darker blue)
 inline constexpr Bgr kGraphEdge{80, 170, 80};          ///< global graph edges (green, 1 px)
+inline constexpr Bgr kSubGraphEdge{130, 175, 205};     ///< local sub-graph edges (tan, 1 px)
+inline constexpr Bgr kSubGraphNode{30, 80, 130};       ///< local sub-graph nodes (brown dots)
+inline constexpr Bgr kFrontierNode{0, 190, 0};         ///< frontier nodes (green discs, black ring)
+inline constexpr Bgr kChosenPath{0, 70, 255};          ///< path to the chosen node (orange-red, 4 px)
 inline constexpr Bgr kRemovedEdge{0, 0, 230};          ///< removed edges (red, 2 px)
 inline constexpr Bgr kTrajectory{200, 0, 200};         ///< trajectory (magenta, 2 px)
 inline constexpr Bgr kWaypoint{0, 140, 255};           ///< route waypoints (orange circles)
@@ -194,9 +210,12 @@ inline constexpr Bgr kReachableLine{0, 0, 200};        ///< reachable volume (re
 /// Draws and writes map_topdown.png (PNG via OpenCV, atomically). Ground
 /// truth occupied voxels in the z slice in dark grey, explored free space
 /// light blue, explored occupied darker blue, graph edges thin green,
-/// removed edges red, trajectory magenta polyline, route waypoints orange
-/// circles, frontiers yellow dots, collisions black crosses, a legend and a
-/// scale bar. Throws std::runtime_error naming the path when writing fails.
+/// removed edges red, the local sub-graph (thin tan edges, brown node
+/// dots), frontiers yellow dots, frontier nodes green discs, the chosen path
+/// orange-red (thick), trajectory magenta polyline, route waypoints
+/// orange circles, collisions black crosses (in this drawing order, after
+/// the map layers), a legend and a scale bar. Throws std::runtime_error
+/// naming the path when writing fails.
 void write_map_topdown_png(const TopDownInputs& in, const std::string& path);
 
 /// Writes a class image (TerrainClass values, width x height, row-major) as a
