@@ -114,8 +114,10 @@ planner:
   checkpoint_path: /var/lib/stage_planner/map.ckpt
   checkpoint_period_s: 30
   resume_from_checkpoint: true
-  # Follow a known route (docs/mission.md); or pass --route FILE for one run.
-  # mission: {type: route, route_file: routes/survey.yaml, goal_tolerance_m: 0.3}
+  # Explore on its own (STAGE, docs/local_exploration.md). To follow a known
+  # route instead (docs/mission.md), pass --route FILE for one run or set
+  #   mission: {type: route, route_file: routes/survey.yaml, goal_tolerance_m: 0.3}
+  mission: {type: explore}
 
 # Depth camera -> traversability grid (docs/traversability.md). A D455 on
 # Spot's front payload mount, USB3: `source: realsense` needs a build with

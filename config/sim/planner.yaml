@@ -69,8 +69,8 @@ planner:
   pose_source: firmware
   sensor_mount: {x_m: 0.0, y_m: 0.0, z_m: 0.55}
   max_state_age_ms: 200
-  # The explore mission (docs/local_exploration.md), when planner.mission
-  # says so (stage_sim: scenarios without a route). The lidar at 0.55 m sees
+  mission: {type: explore}   # STAGE exploration (docs/local_exploration.md)
+  # The explore mission's options. The lidar at 0.55 m sees
   # the whole 0.55 m body sphere from (1.3 + 0.2 - 0.55) / tan(15 deg) =
   # 3.5 m on: edges from the robot are checked along their centre line
   # before that.
@@ -94,7 +94,8 @@ traversability:
   cell_m: 0.1
 
 # The controller follows the mission's segments through the simulated base.
-# The mission: stage_sim passes `--route FILE` (docs/mission.md), the same as
+# The mission is planner.mission above (explore); for a scenario with a
+# route stage_sim passes `--route FILE` (docs/mission.md), the same as
 #   planner.mission: {type: route, route_file: FILE}
 control:
   robot_type: legged

@@ -73,6 +73,7 @@ planner:
   pose_source: firmware
   sensor_mount: {x_m: 0.0, y_m: 0.0, z_m: 0.15}
   max_state_age_ms: 200
+  mission: {type: explore}   # STAGE exploration (docs/local_exploration.md)
 
 
 # The depth thread (docs/depth.md "Sources", docs/traversability.md): frames
@@ -91,7 +92,8 @@ traversability:
   cell_m: 0.1
 
 # The controller follows the mission's segments through the simulated base.
-# The mission: stage_sim passes `--route FILE` (docs/mission.md), the same as
+# The mission is planner.mission above (explore); for a scenario with a
+# route stage_sim passes `--route FILE` (docs/mission.md), the same as
 #   planner.mission: {type: route, route_file: FILE}
 control:
   robot_type: aerial

@@ -3,6 +3,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <fstream>
 #include <memory>
 #include <optional>
 #include <cmath>
@@ -152,6 +153,29 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
     }
   };
 
+  std::size_t next_map_save = 0;
+  const auto save_map = [&](double at_s, const fw::RobotState& st) {
+    char stem[64];
+    std::snprintf(stem, sizeof stem, "map_at_%.0fs", at_s);
+    const std::string base = options.report_dir + "/" + stem;
+    const Eigen::Vector3d robot(st.x_m, st.y_m, st.z_m);
+    const Eigen::Vector3d half(0.5 * cfg.map->window_x_m, 0.5 * cfg.map->window_y_m, 0.5 * cfg.map->window_z_m);
+    const map::CheckpointResult r = world.save_checkpoint_region(base + ".ckpt", robot - half, robot + half);
+    if (!r.ok) {
+      out << "stage_sim: " << r.message << std::endl;
+      return;
+    }
+    nlohmann::ordered_json j = {{"scenario", sc.name},
+                                {"planner_config", sc.planner_config},
+                                {"robot", std::string(to_string(sc.robot))},
+                                {"sim_time_s", at_s},
+                                {"position_m", {st.x_m, st.y_m, st.z_m}},
+                                {"yaw_rad", st.yaw_rad},
+                                {"region_min_m", {robot.x() - half.x(), robot.y() - half.y(), robot.z() - half.z()}},
+                                {"region_max_m", {robot.x() + half.x(), robot.y() + half.y(), robot.z() + half.z()}}};
+    std::ofstream(base + ".json") << j.dump(1) << "\n";
+    if (!options.quiet) out << "stage_sim: map saved to " << base << ".ckpt" << std::endl;
+  };
   core::LatencyHistogram planner_latency;
   double planner_cpu_s = 0.0;
   std::uint64_t packets = 0, decode_errors = 0;
@@ -252,6 +276,11 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
     if (now >= next_pass) {
       (void)planner_iteration(now, nullptr, true);
       next_pass += planner_period;
+    }
+    // Map checkpoints for the explore benchmark (docs/simulator.md, "Map
+    // checkpoints"): M_G inside the map window around the robot.
+    if (next_map_save < options.save_map_at_s.size() && rec.sim_time_s(now) >= options.save_map_at_s[next_map_save]) {
+      save_map(options.save_map_at_s[next_map_save++], link.latest_state());
     }
     // Controller at its rate.
     while (now >= next_control) {
@@ -382,6 +411,10 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
                                          {"edges", v.edges},
                                          {"frontiers", v.frontiers},
                                          {"frontier_nodes", v.frontier_nodes},
+                                         {"gain_nodes", v.gain_nodes},
+                                         {"unreachable_frontier_nodes", v.unreachable_frontier_nodes},
+                                         {"over_budget_frontier_nodes", v.over_budget_frontier_nodes},
+                                         {"no_gain_frontier_nodes", v.no_gain_frontier_nodes},
                                          {"reachable_frontier_nodes", v.candidate.reachable},
                                          {"in_view", v.candidate.in_view},
                                          {"visibility_m", v.space.visibility_m()},
@@ -401,6 +434,7 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
                           {"refined_segment_ends", c.refined},
                           {"nodes_dropped", c.nodes_dropped},
                           {"edges_dropped", c.edges_dropped},
+                          {"gain_over_budget", c.gain_over_budget},
                           {"step_latency_ms",
                            {{"frontiers", ms(l.frontiers)},
                             {"tune", ms(l.tune)},

@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
+#include <sstream>
 #include <string>
 #include <string_view>
 
@@ -23,13 +24,16 @@ namespace {
 constexpr const char* kUsage =
     "usage: stage_sim --scenario FILE [--mode hil|lockstep] [--report DIR] [--seed N]\n"
     "                 [--time-limit S] [--pcap FILE] [--planner PATH] [--quiet]\n"
+    "                 [--save-map-at S[,S...]]\n"
     "  --mode lockstep  (default) the planner's components in this thread on a simulated clock\n"
     "  --mode hil       starts stage_planner (--planner, default: next to stage_sim) and talks\n"
     "                   to it over UDP only (VLP-16 packets, the CAN tunnel, depth frames)\n"
     "  --report DIR     writes report.json, map_topdown.png, explored_volume.png (hil: required)\n"
     "  --seed N         sensor noise and drift seed (default: the scenario's)\n"
     "  --time-limit S   ends the run after S simulated seconds (default: the scenario's)\n"
-    "  --pcap FILE      hil: also records every VLP-16 packet sent (stage_pcap replay reads it)\n";
+    "  --pcap FILE      hil: also records every VLP-16 packet sent (stage_pcap replay reads it)\n"
+    "  --save-map-at S  lockstep: saves the planner's map around the robot at these simulated\n"
+    "                   times into the report directory (map_at_<S>s.ckpt and .json)\n";
 
 std::string self_dir() {
   std::error_code ec;
@@ -69,6 +73,14 @@ int main(int argc, char** argv) {
         if (!(*time_limit_s > 0.0 && *time_limit_s <= 86400.0)) throw std::out_of_range("range");
       } else if (a == "--pcap") {
         opt.pcap_path = value("--pcap");
+      } else if (a == "--save-map-at") {
+        std::stringstream list(value("--save-map-at"));
+        for (std::string item; std::getline(list, item, ',');) {
+          const double t = std::stod(item);
+          if (!(t > 0.0 && t <= 86400.0)) throw std::out_of_range("range");
+          if (!opt.save_map_at_s.empty() && t <= opt.save_map_at_s.back()) throw std::invalid_argument("order");
+          opt.save_map_at_s.push_back(t);
+        }
       } else if (a == "--planner") {
         opt.planner_binary = value("--planner");
       } else if (a == "--quiet") {
@@ -105,6 +117,10 @@ int main(int argc, char** argv) {
   }
   opt.seed = seed.value_or(sc.seed);
   opt.time_limit = time_limit_s ? stage::core::from_seconds(*time_limit_s) : sc.time_limit;
+  if (!opt.save_map_at_s.empty() && (mode != "lockstep" || opt.report_dir.empty())) {
+    std::cerr << "stage_sim: --save-map-at needs --mode lockstep and --report DIR\n";
+    return 2;
+  }
   if (!opt.pcap_path.empty() && mode != "hil") {
     std::cerr << "stage_sim: --pcap records the packets sent in hil mode\n";
     return 2;

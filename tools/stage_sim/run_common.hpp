@@ -38,6 +38,12 @@ struct RunOptions {
   std::string pcap_path;           ///< hil: also record the packets sent
   std::string planner_binary;      ///< hil: stage_planner to start
   bool quiet = false;              ///< no progress lines
+  /// lockstep: at these simulated times [s] (ascending) the planner's map
+  /// around the robot is saved to the report directory as
+  /// map_at_<S>s.ckpt with map_at_<S>s.json (the robot's pose, the
+  /// scenario, the planner profile): the recorded checkpoints the explore
+  /// benchmark runs on (docs/simulator.md, "Map checkpoints").
+  std::vector<double> save_map_at_s;
 };
 
 class RunRecorder {

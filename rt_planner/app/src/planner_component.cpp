@@ -147,6 +147,9 @@ void PlannerComponent::start(ThreadLauncher& launcher) {
                 "; starting with an empty map");
     }
   }
+  // Periodic checkpoints are written by their own thread (normal priority):
+  // the disk's fsync time never holds up scan intake.
+  if (!options_.checkpoint_path.empty()) checkpoint_writer_ = std::make_unique<CheckpointWriter>(options_.checkpoint_path);
   thread_ = launcher.spawn("planner",
                            [this](std::stop_token stop, Heartbeat alive) { run(stop, alive); });
   started_ = true;
@@ -260,8 +263,8 @@ void PlannerComponent::run(std::stop_token stop, Heartbeat alive) {
     if (any) latency_.record(now - started);
     ++counters_.iterations;
     alive(now);
-    if (!options_.checkpoint_path.empty() && now >= next_checkpoint) {
-      checkpoint();
+    if (checkpoint_writer_ && now >= next_checkpoint) {
+      checkpoint_async();
       next_checkpoint = now + options_.checkpoint_period;
     }
     if (!any) ::clock_nanosleep(CLOCK_MONOTONIC, 0, &poll, nullptr);
@@ -272,6 +275,11 @@ void PlannerComponent::run(std::stop_token stop, Heartbeat alive) {
 PlannerComponent::Counters PlannerComponent::counters() const noexcept {
   Counters c = counters_;
   if (core_) static_cast<PlannerCore::Counters&>(c) = core_->counters();
+  if (checkpoint_writer_) {
+    const CheckpointWriter::Stats w = checkpoint_writer_->stats();
+    c.checkpoints_written += w.written;
+    c.checkpoint_failures += w.failures;
+  }
   return c;
 }
 
@@ -314,6 +322,24 @@ bool PlannerComponent::integrate(const velodyne::Scan& scan, bool may_wait) noex
   return core_->offer_sweep(scan, history_, core::MonotonicClock::now(), may_wait) != SweepOutcome::kWait;
 }
 
+void PlannerComponent::checkpoint_async() {
+  if (const std::string failure = checkpoint_writer_->take_failure(); !failure.empty()) {
+    log_.warn("planner: " + failure);
+  }
+  // Serialise only when the writer can take it (its previous write is done).
+  if (!checkpoint_writer_->idle()) {
+    ++counters_.checkpoints_skipped_busy;
+    return;
+  }
+  const auto r = world_->serialize_checkpoint(checkpoint_bytes_);
+  if (!r.ok) {
+    ++counters_.checkpoint_failures;
+    log_.warn("planner: checkpoint " + options_.checkpoint_path + " failed: " + r.message);
+    return;
+  }
+  if (!checkpoint_writer_->submit(checkpoint_bytes_)) ++counters_.checkpoints_skipped_busy;
+}
+
 void PlannerComponent::checkpoint() {
   const auto r = world_->save_checkpoint(options_.checkpoint_path);
   if (r.ok) {
@@ -342,6 +368,13 @@ void PlannerComponent::join() noexcept {
     held_ = false;
   }
   try {
+    if (checkpoint_writer_) {
+      // The periodic write in flight lands first; the final one replaces it.
+      checkpoint_writer_->drain();
+      if (const std::string failure = checkpoint_writer_->take_failure(); !failure.empty()) {
+        log_.warn("planner: " + failure);
+      }
+    }
     if (!options_.checkpoint_path.empty()) checkpoint();
     world_->flush();
     const auto& m = world_->stats();
@@ -354,8 +387,9 @@ void PlannerComponent::join() noexcept {
        << " points_dropped=" << c.points_dropped << " map_nodes=" << world_->tree().size()
        << " frontiers=" << world_->frontier_count()
        << " memory_cap_reached=" << m.memory_cap_reached
-       << " checkpoints_written=" << counters_.checkpoints_written
-       << " checkpoint_failures=" << counters_.checkpoint_failures
+       << " checkpoints_written=" << c.checkpoints_written
+       << " checkpoint_failures=" << c.checkpoint_failures
+       << " checkpoints_skipped_busy=" << c.checkpoints_skipped_busy
        << " iterations=" << counters_.iterations << " terrain_grids=" << counters_.terrain_grids;
     if (mission_) {
       os << " mission_state=" << explore::to_string(mission_->state())

@@ -38,6 +38,7 @@ std::string to_json(const RunStatsReport& r) {
   j["points_dropped"] = p.counters.points_dropped;
   j["checkpoints_written"] = p.counters.checkpoints_written;
   j["checkpoint_failures"] = p.counters.checkpoint_failures;
+  j["checkpoints_skipped_busy"] = p.counters.checkpoints_skipped_busy;
   j["mission_state"] = p.has_mission ? std::string(explore::to_string(p.mission_state)) : "none";
   j["waypoints_reached"] = p.waypoints_reached;
   j["route_waypoints"] = p.route_waypoints;
@@ -99,6 +100,12 @@ std::string to_json(const RunStatsReport& r) {
                 {"drops", packet_drops + scan_drops},
                 {"packet_drops", packet_drops},
                 {"scan_drops", scan_drops},
+                // scan_drops by cause: the planner too slow to take them
+                // (queue full, every buffer in use), and partial revolutions
+                // (at start and stop; publish_partial_scans false).
+                {"scans_queue_full", l.scans_queue_full},
+                {"scans_no_buffer", l.scans_no_buffer},
+                {"scans_partial_dropped", l.scans_partial_dropped},
                 {"missing_packets", l.missing_packets}};
   const DepthComponent::RunStats& d = r.depth;
   j["depth"] = {{"present", r.depth_present},

@@ -185,13 +185,13 @@ ConnectStats SubGraphBuilder::form_connections(graph::Graph& g, const map::World
       // blind zone is unknown by geometry (above and below its vertical
       // field of view): over the first robot_blind_zone_m an edge from node
       // 0 needs its centre line known free and no occupied voxel within the
-      // robot radius (unknown ones pass: segment_clear); beyond, the full
-      // check with the robot radius.
+      // robot radius (unknown ones pass: segment_clear) from one radius out
+      // (where the robot stands it already is); beyond, the full check.
       Eigen::Vector3d from = positions_[i];
       if (i == 0) {
         const double blind = std::min(options_.connections.robot_blind_zone_m, candidates_[c].distance);
         const Eigen::Vector3d cut = from + (positions_[j] - from).normalized() * blind;
-        if (!world.line_free(from, cut) || !world.segment_clear(from, cut)) {
+        if (!world.line_free(from, cut) || !world.segment_clear(from, cut, world.config().robot_radius_m)) {
           ++st.rejected_collision;
           continue;
         }

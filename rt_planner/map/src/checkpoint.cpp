@@ -69,27 +69,57 @@ bool write_all(int fd, const std::string& data) {
   return true;
 }
 
-// Writes header + payload (the .ot stream, then `frontier_count` packed
-// keys already appended) atomically to `path`.
-CheckpointResult write_checkpoint_file(const std::string& path, double resolution_m, std::string payload,
-                                       std::size_t tree_bytes, std::uint64_t frontier_count) {
-  std::string header;
-  header.append(kMagic, sizeof(kMagic));
-  put<std::uint32_t>(header, kVersion);
-  put<std::uint32_t>(header, static_cast<std::uint32_t>(kHeaderBytes));
-  put<double>(header, resolution_m);
-  put<std::uint64_t>(header, tree_bytes);
-  put<std::uint64_t>(header, frontier_count);
-  put<std::uint32_t>(header, crc32_of(payload.data(), payload.size()));
-  put<std::uint32_t>(header, crc32_of(header.data(), header.size()));
+// The file's bytes: header, then `payload` (the .ot stream, then
+// `frontier_count` packed keys).
+std::string checkpoint_bytes(double resolution_m, const std::string& payload, std::size_t tree_bytes,
+                             std::uint64_t frontier_count) {
+  std::string bytes;
+  bytes.reserve(kHeaderBytes + payload.size());
+  bytes.append(kMagic, sizeof(kMagic));
+  put<std::uint32_t>(bytes, kVersion);
+  put<std::uint32_t>(bytes, static_cast<std::uint32_t>(kHeaderBytes));
+  put<double>(bytes, resolution_m);
+  put<std::uint64_t>(bytes, tree_bytes);
+  put<std::uint64_t>(bytes, frontier_count);
+  put<std::uint32_t>(bytes, crc32_of(payload.data(), payload.size()));
+  put<std::uint32_t>(bytes, crc32_of(bytes.data(), bytes.size()));
+  bytes.append(payload);
+  return bytes;
+}
 
+}  // namespace
+
+CheckpointResult WorldModel::serialize_checkpoint(std::string& out) {
+  flush();
+  std::ostringstream tree_stream(std::ios::binary);
+  if (!tree_->write(tree_stream)) return {false, "OcTree::write failed"};
+  std::string payload = std::move(tree_stream).str();
+  const std::size_t tree_bytes = payload.size();
+  std::uint64_t frontier_count = 0;
+  frontiers_.for_each([&](std::uint64_t packed) {
+    const octomap::OcTreeKey k = unpack_key(packed);
+    for (int i = 0; i < 3; ++i) put<std::uint16_t>(payload, k.k[i]);
+    ++frontier_count;
+  });
+  out = checkpoint_bytes(config_.resolution_m, payload, tree_bytes, frontier_count);
+  return {true, {}};
+}
+
+CheckpointResult WorldModel::save_checkpoint(const std::string& path) {
+  std::string bytes;
+  const CheckpointResult r = serialize_checkpoint(bytes);
+  if (!r.ok) return {false, "checkpoint " + path + ": " + r.message};
+  return write_checkpoint_file(path, bytes);
+}
+
+CheckpointResult WorldModel::write_checkpoint_file(const std::string& path, const std::string& bytes) {
   const std::filesystem::path target(path);
   const std::filesystem::path dir = target.has_parent_path() ? target.parent_path() : std::filesystem::path(".");
   // mkstemp template: six 'X' replaced by a unique suffix.
   std::string tmp = (dir / (target.filename().string() + ".tmp." + std::string(6, 'X'))).string();
   const int fd = ::mkstemp(tmp.data());
   if (fd < 0) return {false, "checkpoint " + path + ": cannot create a temporary file: " + errno_text()};
-  const bool written = write_all(fd, header) && write_all(fd, payload) && ::fsync(fd) == 0;
+  const bool written = write_all(fd, bytes) && ::fsync(fd) == 0;
   const std::string write_error = written ? std::string() : errno_text();
   ::close(fd);
   if (!written) {
@@ -108,23 +138,6 @@ CheckpointResult write_checkpoint_file(const std::string& path, double resolutio
     if (!synced) return {false, "checkpoint " + path + ": directory fsync failed: " + errno_text()};
   }
   return {true, {}};
-}
-
-}  // namespace
-
-CheckpointResult WorldModel::save_checkpoint(const std::string& path) {
-  flush();
-  std::ostringstream tree_stream(std::ios::binary);
-  if (!tree_->write(tree_stream)) return {false, "checkpoint " + path + ": OcTree::write failed"};
-  std::string payload = std::move(tree_stream).str();
-  const std::size_t tree_bytes = payload.size();
-  std::uint64_t frontier_count = 0;
-  frontiers_.for_each([&](std::uint64_t packed) {
-    const octomap::OcTreeKey k = unpack_key(packed);
-    for (int i = 0; i < 3; ++i) put<std::uint16_t>(payload, k.k[i]);
-    ++frontier_count;
-  });
-  return write_checkpoint_file(path, config_.resolution_m, std::move(payload), tree_bytes, frontier_count);
 }
 
 CheckpointResult WorldModel::save_checkpoint_region(const std::string& path, const Eigen::Vector3d& lo,
@@ -172,7 +185,7 @@ CheckpointResult WorldModel::save_checkpoint_region(const std::string& path, con
     for (int i = 0; i < 3; ++i) put<std::uint16_t>(payload, k.k[i]);
     ++frontier_count;
   });
-  return write_checkpoint_file(path, config_.resolution_m, std::move(payload), tree_bytes, frontier_count);
+  return write_checkpoint_file(path, checkpoint_bytes(config_.resolution_m, payload, tree_bytes, frontier_count));
 }
 
 CheckpointResult WorldModel::load_checkpoint(const std::string& path) {

@@ -722,14 +722,15 @@ RayHit WorldModel::cast_ray(const Eigen::Vector3d& origin, const Eigen::Vector3d
 }
 
 bool WorldModel::segment_free(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const noexcept {
-  return sweep_sphere(a, b, config_.unknown_traversable ? kSphereOccupied : kSphereOccupied | kSphereUnknown);
+  return sweep_sphere(a, b, config_.unknown_traversable ? kSphereOccupied : kSphereOccupied | kSphereUnknown, 0.0);
 }
 
-bool WorldModel::segment_clear(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const noexcept {
-  return sweep_sphere(a, b, kSphereOccupied);
+bool WorldModel::segment_clear(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double skip_m) const noexcept {
+  return sweep_sphere(a, b, kSphereOccupied, skip_m);
 }
 
-bool WorldModel::sweep_sphere(const Eigen::Vector3d& a, const Eigen::Vector3d& b, std::uint8_t blocking) const noexcept {
+bool WorldModel::sweep_sphere(const Eigen::Vector3d& a, const Eigen::Vector3d& b, std::uint8_t blocking,
+                              double skip_m) const noexcept {
   if (!a.allFinite() || !b.allFinite()) return false;
   const double res = config_.resolution_m;
   const double length = (b - a).norm();
@@ -744,6 +745,7 @@ bool WorldModel::sweep_sphere(const Eigen::Vector3d& a, const Eigen::Vector3d& b
     if (have_prev && k == prev) continue;
     prev = k;
     have_prev = true;
+    if (t * length < skip_m) continue;
     if ((sphere_flags(k) & blocking) != 0) return false;
   }
   return true;

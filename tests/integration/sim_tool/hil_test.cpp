@@ -3,7 +3,9 @@
 // A short corridor: the robot completes the route through stage_planner's
 // controller; every VLP-16 packet the simulator sent reached stage_planner's
 // lidar_rx; its map (read from its checkpoint) explored the corridor; the
-// report, both pictures and the recorded pcap are written.
+// report, both pictures and the recorded pcap are written. And the explore
+// mission (no route) through the same process: the robot explores the
+// corridor on its own, with no collision, no scan or packet lost.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -90,6 +92,53 @@ TEST(Hil, ShortCorridorThroughTheRealStagePlannerProcess) {
   velodyne::UdpRecord rec;
   while (pcap.next(rec)) ++records;
   EXPECT_EQ(records, sent);
+}
+
+TEST(Hil, ExploreMissionThroughTheRealStagePlannerProcess) {
+  const fs::path dir = fs::temp_directory_path() / "stage_sim_hil_explore_test";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string scenario = (dir / "explore.yaml").string();
+  std::ofstream(scenario) << "scenario:\n"
+                             "  name: hil_explore\n"
+                             "  robot: legged\n"
+                             "  planner_config: " << kSimDir << "/planner.yaml\n"
+                             "  time_limit_s: 30\n"
+                             "  hil_checkpoint_period_s: 2\n"  // checkpoints while it explores
+                             "world:\n"
+                             "  generate: {type: corridor_door, seed: 4, resolution_m: 0.2, length_m: 14}\n";
+  const Scenario sc = load_scenario(scenario);
+  ASSERT_TRUE(sc.explore);
+  RunOptions o;
+  o.seed = 3;
+  o.time_limit = sc.time_limit;
+  o.report_dir = (dir / "report").string();
+  o.planner_binary = std::string(STAGE_BINARY_DIR) + "/bin/stage_planner";
+  o.quiet = true;
+  std::ostringstream out;
+  const RunResult r = run_hil(sc, o, out);
+  SCOPED_TRACE(out.str());
+  // Still exploring at the time limit, or done with what it can reach.
+  EXPECT_TRUE(r.outcome == RunOutcome::kTimeout || r.outcome == RunOutcome::kExhausted) << to_string(r.outcome);
+  EXPECT_TRUE(r.report.collisions.empty());
+  EXPECT_GT(r.report.distance_m, 3.0);
+  EXPECT_GT(r.report.explored_volume_m3, 20.0);
+  EXPECT_EQ(r.report.extra["planner_exit_code"].get<int>(), 0);
+  const auto& planner = r.report.extra["planner"];
+  ASSERT_TRUE(planner.contains("explore")) << planner.dump();
+  EXPECT_TRUE(planner["explore"]["present"].get<bool>());
+  EXPECT_GT(planner["explore"]["iterations"].get<std::uint64_t>(), 5U);
+  EXPECT_GT(planner["explore"]["segments_issued"].get<std::uint64_t>(), 3U);
+  EXPECT_NE(planner["mission_state"].get<std::string>(), "none");
+  // Planning never held up scan intake: every packet arrived, no scan dropped.
+  const std::uint64_t sent = r.report.extra["lidar"]["packets_sent"].get<std::uint64_t>();
+  EXPECT_EQ(planner["lidar"]["packets"].get<std::uint64_t>(), sent);
+  // Partial revolutions at start and stop are the only sweeps not published.
+  EXPECT_EQ(planner["lidar"]["scans_queue_full"].get<std::uint64_t>(), 0U) << planner["lidar"].dump();
+  EXPECT_EQ(planner["lidar"]["scans_no_buffer"].get<std::uint64_t>(), 0U) << planner["lidar"].dump();
+  EXPECT_EQ(planner["lidar"]["packet_drops"].get<std::uint64_t>(), 0U) << planner["lidar"].dump();
+  EXPECT_GT(planner["scans_integrated"].get<std::uint64_t>(), 100U);
+  EXPECT_GT(planner["checkpoints_written"].get<std::uint64_t>(), 5U);
 }
 
 }  // namespace

@@ -7,3 +7,10 @@ stage_add_benchmark(explore_local_bench
   SOURCES local_bench.cpp
   LIBS stage::explore stage::sim)
 target_include_directories(explore_local_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../map)
+# Whole LocalExplorer iterations on map checkpoints recorded from the explore
+# scenarios (tests/data/explore/README.md), with each run's planner profile.
+if(TARGET stage::app)
+  stage_add_benchmark(explore_checkpoint_bench
+    SOURCES checkpoint_bench.cpp
+    LIBS stage::app stage::explore)
+endif()

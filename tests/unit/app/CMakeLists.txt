@@ -14,6 +14,7 @@ stage_add_test(app_link_io_test SOURCES link_io_test.cpp LIBS stage::app LABELS 
 stage_add_test(systemd_unit_test SOURCES systemd_unit_test.cpp LABELS unit)
 add_dependencies(systemd_unit_test stage_planner)  # verify needs the ExecStart binary
 stage_add_test(mission_config_test SOURCES mission_config_test.cpp LIBS stage::app LABELS unit)
+stage_add_test(checkpoint_writer_test SOURCES checkpoint_writer_test.cpp LIBS stage::app LABELS unit)
 # The --stats-out JSON is parsed back with nlohmann-json.
 find_package(nlohmann_json QUIET)
 if(TARGET nlohmann_json::nlohmann_json)

@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 
 #include "stage/core/config.hpp"
@@ -79,6 +80,60 @@ TEST_F(Checkpoint, RoundTripRestoresMapAndFrontiers) {
   // The restored map keeps integrating (resumes the mission).
   scan_room(restored, 3.2);
   EXPECT_LT(restored.frontier_count(), map.frontier_count());
+}
+
+// save_checkpoint = serialize_checkpoint + write_checkpoint_file (the split
+// stage_planner's checkpoint writer thread uses): the same bytes.
+TEST_F(Checkpoint, SerializeThenWriteGivesTheSameFileAsSave) {
+  WorldModel map(small_config());
+  scan_room(map, 0.0);
+  const std::string a = (dir_ / "a.ckpt").string();
+  const std::string b = (dir_ / "b.ckpt").string();
+  ASSERT_TRUE(map.save_checkpoint(a).ok);
+  std::string bytes;
+  ASSERT_TRUE(map.serialize_checkpoint(bytes).ok);
+  ASSERT_TRUE(WorldModel::write_checkpoint_file(b, bytes).ok);
+  const auto read = [](const std::string& p) {
+    std::ifstream in(p, std::ios::binary);
+    std::ostringstream all;
+    all << in.rdbuf();
+    return all.str();
+  };
+  EXPECT_EQ(read(a), read(b));
+  EXPECT_EQ(read(b), bytes);
+  // A directory that does not exist: a clear error, nothing written.
+  const CheckpointResult r = WorldModel::write_checkpoint_file((dir_ / "missing" / "c.ckpt").string(), bytes);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.message.find("c.ckpt"), std::string::npos) << r.message;
+}
+
+// A region checkpoint holds the voxels and frontiers inside the box only.
+TEST_F(Checkpoint, RegionCheckpointKeepsTheBoxOnly) {
+  WorldModel map(small_config());
+  scan_room(map, 0.0);
+  const std::string path = (dir_ / "region.ckpt").string();
+  const Eigen::Vector3d lo(0.0, -2.5, 0.0);
+  const Eigen::Vector3d hi(2.5, 2.5, 2.5);
+  const CheckpointResult saved = map.save_checkpoint_region(path, lo, hi);
+  ASSERT_TRUE(saved.ok) << saved.message;
+  WorldModel part(small_config());
+  ASSERT_TRUE(part.load_checkpoint(path).ok);
+  // Inside: as the full map (the +x wall, free space); outside: unknown.
+  for (const Eigen::Vector3d& p : {Eigen::Vector3d(2.1, -1.0, 1.1), Eigen::Vector3d(1.0, -0.5, 1.1)}) {
+    EXPECT_EQ(part.occupancy(p), map.occupancy(p)) << p.transpose();
+    EXPECT_NE(part.occupancy(p), Occupancy::kUnknown) << p.transpose();
+  }
+  EXPECT_NE(map.occupancy({-1.5, -1.0, 1.1}), Occupancy::kUnknown);
+  EXPECT_EQ(part.occupancy({-1.5, -1.0, 1.1}), Occupancy::kUnknown);
+  std::size_t inside = 0;
+  map.for_each_frontier([&](const Eigen::Vector3d& p) {
+    const bool in = (p.array() >= lo.array()).all() && (p.array() <= hi.array()).all();
+    EXPECT_EQ(part.is_frontier(p), in) << p.transpose();
+    inside += in ? 1 : 0;
+  });
+  EXPECT_EQ(part.frontier_count(), inside);
+  EXPECT_GT(inside, 0u);
+  EXPECT_FALSE(map.save_checkpoint_region(path, hi, lo).ok);  // corners out of order
 }
 
 TEST_F(Checkpoint, TruncatedCheckpointIsRefusedAndPreviousStaysUsable) {

@@ -348,6 +348,11 @@ TEST(WorldModel, SegmentCollisionUsesRobotRadiusAndUnknownRule) {
   EXPECT_TRUE(legged.segment_clear({0.9, -1.0, 1.1}, {0.9, 1.0, 1.1}));
   EXPECT_FALSE(legged.segment_clear({1.8, -1.0, 1.1}, {1.8, 1.0, 1.1}));
   EXPECT_FALSE(legged.segment_clear({0.0, 0.0, 1.1}, {3.0, 0.0, 1.1}));
+  // A robot standing 0.2 m from the wall may move away from it: the first
+  // skip_m of the way are not checked.
+  EXPECT_FALSE(legged.segment_clear({1.8, 0.0, 1.1}, {0.5, 0.0, 1.1}));
+  EXPECT_TRUE(legged.segment_clear({1.8, 0.0, 1.1}, {0.5, 0.0, 1.1}, 0.3));
+  EXPECT_FALSE(legged.segment_clear({1.8, -1.0, 1.1}, {1.8, 1.0, 1.1}, 0.3));  // along it: no
   // Ray cast to the wall.
   const RayHit hit = legged.cast_ray({0.1, 0.1, 1.1}, {1.0, 0.0, 0.0}, 5.0);
   EXPECT_EQ(hit.kind, RayHit::Kind::kOccupied);

@@ -2,6 +2,8 @@
 // bad files are refused with the file and key named.
 #include <gtest/gtest.h>
 
+#include <string_view>
+
 #include <filesystem>
 #include <fstream>
 
@@ -24,15 +26,20 @@ std::string write_temp(const std::string& name, const std::string& text) {
 TEST(Scenario, EveryShippedScenarioLoads) {
   std::size_t loaded = 0;
   for (const char* name : {"cave.yaml", "corridor_door.yaml", "geb079.yaml",
-                           "tunnel_network_large.yaml"}) {
+                           "tunnel_network_large.yaml", "cave_explore.yaml", "geb079_explore.yaml"}) {
     SCOPED_TRACE(name);
     const Scenario s = load_scenario(kSimDir + "/" + name);
     EXPECT_FALSE(s.name.empty());
     EXPECT_TRUE(s.planner.lidar && s.planner.map && s.planner.control && s.planner.firmware);
-    EXPECT_TRUE(s.route.automatic || s.route.waypoints_m.size() >= 2);
+    // The *_explore scenarios name no route: the explore mission.
+    const bool explore = std::string_view(name).find("_explore") != std::string_view::npos;
+    EXPECT_EQ(s.explore, explore);
+    if (!explore) {
+      EXPECT_TRUE(s.route.automatic || s.route.waypoints_m.size() >= 2);
+    }
     ++loaded;
   }
-  EXPECT_EQ(loaded, 4U);
+  EXPECT_EQ(loaded, 6U);
   EXPECT_EQ(load_scenario(kSimDir + "/cave.yaml").robot, RobotKind::kAerial);
   EXPECT_EQ(load_scenario(kSimDir + "/geb079.yaml").generate, false);
 }

@@ -45,6 +45,7 @@
 
 #include <Eigen/Geometry>
 
+#include "stage/app/checkpoint_writer.hpp"
 #include "stage/app/component.hpp"
 #include "stage/app/controller_component.hpp"
 #include "stage/app/depth_component.hpp"
@@ -104,6 +105,8 @@ class PlannerComponent final : public Component {
   struct Counters : PlannerCore::Counters {
     std::uint64_t checkpoints_written = 0;
     std::uint64_t checkpoint_failures = 0;
+    /// Periodic checkpoints not taken: the writer thread was still writing the previous one.
+    std::uint64_t checkpoints_skipped_busy = 0;
     std::uint64_t iterations = 0;     ///< passes of the planner loop
     std::uint64_t terrain_grids = 0;  ///< traversability grids taken from the depth thread
   };
@@ -143,7 +146,10 @@ class PlannerComponent final : public Component {
   void run_mission(core::Time now);
   /// The core's counters and this thread's own.
   Counters counters() const noexcept;
+  /// The final checkpoint, in this thread (join(), after the writer drained).
   void checkpoint();
+  /// A periodic checkpoint: serialised here, written by checkpoint_writer_.
+  void checkpoint_async();
 
   PlannerOptions options_;
   map::MapConfig map_config_;
@@ -173,6 +179,8 @@ class PlannerComponent final : public Component {
   control::PathSegment segment_{};
   core::LatencyHistogram latency_;
   std::atomic<std::int64_t> cpu_ns_{0};
+  std::unique_ptr<CheckpointWriter> checkpoint_writer_;  ///< with checkpoint_path
+  std::string checkpoint_bytes_;                          ///< reused serialisation buffer
   core::RtThread thread_;
   bool started_ = false;
 };

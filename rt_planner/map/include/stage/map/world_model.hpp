@@ -171,8 +171,10 @@ class WorldModel {
   /// path inside the lidar's blind zone around the robot, where the map
   /// cannot show the floor and the body's surroundings yet, but obstacles
   /// mapped from farther away must still keep the robot radius
-  /// (docs/local_exploration.md, "FormConnections").
-  bool segment_clear(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const noexcept;
+  /// (docs/local_exploration.md, "FormConnections"). Points within
+  /// `skip_m` of `a` are not checked: the robot already stands there, and a
+  /// robot near a wall must still be able to move away from it.
+  bool segment_clear(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double skip_m = 0.0) const noexcept;
   /// True when every voxel the line a -> b passes through is known free (no
   /// robot radius; within robot_radius_m of `a`, where the robot is, unknown
   /// voxels pass too): the check of the part of an edge that lies in the
@@ -222,8 +224,17 @@ class WorldModel {
 
   // --- checkpoints (not real-time safe: file I/O, allocation) ---------------
 
-  /// Flushes, then writes M_G (.ot stream) and the frontier set atomically.
+  /// Flushes, then writes M_G (.ot stream) and the frontier set atomically:
+  /// serialize_checkpoint + write_checkpoint_file.
   CheckpointResult save_checkpoint(const std::string& path);
+  /// Flushes and puts the checkpoint file's bytes into `out` (allocates; the
+  /// cost grows with M_G). The planner thread serialises; a writer thread
+  /// writes (docs/world_model.md, "Checkpoints").
+  CheckpointResult serialize_checkpoint(std::string& out);
+  /// Writes `bytes` (from serialize_checkpoint) to `path` atomically: a
+  /// temporary file in the target's directory, fsync, rename, directory
+  /// fsync. Touches no model: any thread may call it.
+  static CheckpointResult write_checkpoint_file(const std::string& path, const std::string& bytes);
   /// The same for the region [lo, hi] (world, ordered corners) only: the
   /// voxels and frontiers inside it (map excerpts for benchmarks and bug
   /// reports; docs/world_model.md, "Checkpoints").
@@ -346,7 +357,8 @@ class WorldModel {
   mutable std::vector<SphereMemo> sphere_memo_;
   std::uint64_t revision_ = 1;
   std::uint8_t sphere_flags(const octomap::OcTreeKey& center) const noexcept;
-  bool sweep_sphere(const Eigen::Vector3d& a, const Eigen::Vector3d& b, std::uint8_t blocking) const noexcept;
+  bool sweep_sphere(const Eigen::Vector3d& a, const Eigen::Vector3d& b, std::uint8_t blocking,
+                    double skip_m) const noexcept;
 
   MapStats stats_;
 };
