@@ -65,6 +65,7 @@ std::string to_json(const RunStatsReport& r) {
                     {"nodes_dropped", e.nodes_dropped},
                     {"edges_dropped", e.edges_dropped},
                     {"gain_over_budget", e.gain_over_budget},
+                    {"visited", e.visited},
                     {"step_latency_ms", steps}};
   }
   j["map_nodes"] = p.map_nodes;

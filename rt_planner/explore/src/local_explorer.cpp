@@ -30,6 +30,8 @@ void read_config(Node& node, ExploreMissionOptions& out) {
   node.get("max_nodes", out.max_nodes, Range<std::uint32_t>{16U, 20000U});
   node.get("max_edges_per_node", out.max_edges_per_node, Range<std::uint32_t>{2U, 64U});
   node.get("refine_radius_m", out.refine_radius_m, Range<double>{0.0, 5.0});
+  node.get("visited_radius_m", out.visited_radius_m, Range<double>{0.0, 10.0});
+  node.get("max_visited", out.max_visited, Range<std::uint32_t>{1U, 100000U});
   read_config(node, out.steps);
 }
 
@@ -65,12 +67,36 @@ LocalExplorer::LocalExplorer(const ExploreMissionOptions& options, const RobotBo
       fnodes_(options.max_nodes),
       path_ids_(options.max_nodes),
       path_(options.max_nodes),
-      last_sweep_(options.steps.planning_space.max_points) {
+      last_sweep_(options.steps.planning_space.max_points),
+      visited_(options.max_visited) {
   validate(options.steps);
   if (!(options.replan_remaining_m >= 0.0) || options.replan_period <= core::Duration::zero() ||
       options.restamp_period <= core::Duration::zero()) {
     throw std::invalid_argument("explore: replan_remaining_m, replan_period, restamp_period must be positive");
   }
+}
+
+void LocalExplorer::note_visit(const RobotPose& robot) noexcept {
+  if (!have_target_ || options_.visited_radius_m <= 0.0 || visited_.empty()) return;
+  const Eigen::Vector3d d = target_ - robot.position;
+  // A legged base's position is its ground contact, its nodes ride above it.
+  const double dist = body_.type == control::RobotType::kLegged ? d.head<2>().norm() : d.norm();
+  if (dist > options_.visited_radius_m) return;
+  visited_[visited_next_] = target_;
+  visited_next_ = (visited_next_ + 1) % visited_.size();
+  visited_count_ = std::min(visited_count_ + 1, visited_.size());
+  have_target_ = false;
+  ++counters_.visited;
+}
+
+bool LocalExplorer::near_visited(const Eigen::Vector3d& p) const noexcept {
+  const double r2 = options_.visited_radius_m * options_.visited_radius_m;
+  for (std::size_t i = 0; i < visited_count_; ++i) {
+    const Eigen::Vector3d d = visited_[i] - p;
+    const double d2 = body_.type == control::RobotType::kLegged ? d.head<2>().squaredNorm() : d.squaredNorm();
+    if (d2 <= r2) return true;
+  }
+  return false;
 }
 
 void LocalExplorer::hold_at(const RobotPose& robot) noexcept {
@@ -129,6 +155,7 @@ bool LocalExplorer::update(core::Time now, const RobotPose& robot, const Control
                            const traversability::TraversabilityGrid* terrain,
                            control::PathSegment& segment) noexcept {
   const bool new_sweep = !sweep_rays.empty();
+  note_visit(robot);
   if (new_sweep) {
     const std::size_t stride = sweep_rays.size() / last_sweep_.size() + 1;
     last_sweep_count_ = 0;
@@ -218,7 +245,19 @@ void LocalExplorer::iterate(core::Time now, const RobotPose& robot, std::span<co
   const FrontierNodeCount fc = mark_frontier_nodes(graph_, frontier_index_, world, rays_, robot,
                                                    options_.steps.frontier_nodes, options_.steps.reward, fnodes_,
                                                    &paths_);
-  fnode_count_ = fc.written;
+  // Visited candidates: frontier nodes near a place the robot was sent to
+  // and reached are no candidates (order kept).
+  std::size_t kept = 0;
+  std::uint32_t near_visited_count = 0;
+  for (std::size_t i = 0; i < fc.written; ++i) {
+    if (visited_count_ > 0 && near_visited(graph_.position(fnodes_[i].node))) {
+      ++near_visited_count;
+      continue;
+    }
+    fnodes_[kept++] = fnodes_[i];
+  }
+  fnode_count_ = kept;
+  view_.visited_frontier_nodes = near_visited_count;
   latency_.gain.record(since(t));
   view_.frontier_nodes = static_cast<std::uint32_t>(fc.found);
   view_.gain_nodes = static_cast<std::uint32_t>(fc.written);
@@ -238,9 +277,12 @@ void LocalExplorer::iterate(core::Time now, const RobotPose& robot, std::span<co
     // the robot holds where it is.
     if (state_ != MissionState::kLocalExhausted || segment_.count == 0) hold_at(robot);
     state_ = MissionState::kLocalExhausted;
+    have_target_ = false;
     ++counters_.exhausted_iterations;
   } else {
     state_ = MissionState::kRunning;
+    target_ = graph_.position(cand.node);
+    have_target_ = true;
     path_count_ = path_positions(graph_, paths_, cand.node, path_ids_, path_);
     const double len = segment_length_m(space, options_.steps.segment);
     std::size_t n = segment_path({path_.data(), path_count_}, len, seg_pts_);

@@ -925,9 +925,12 @@ std::size_t WorldModel::frontiers_in_box(const Eigen::Vector3d& lo, const Eigen:
                                    static_cast<octomap::key_type>(z));
         bool frontier = false;
         if (in_window(k)) {
-          // Loaded M_L cells carry the set's membership in their flags.
-          const Cell& cell = cells_[index_of(k)];
-          frontier = (cell.flags & kLoaded) != 0 ? (cell.flags & kFrontier) != 0 : frontiers_.contains(pack_key(k));
+          // Loaded M_L cells carry the set's membership in their flags; an
+          // unloaded one is loaded now (a whole unseen 8x8x8 brick at once),
+          // so the next iteration over the same box reads flags only.
+          const std::uint32_t idx = index_of(k);
+          if ((cells_[idx].flags & kLoaded) == 0) load(idx, k);
+          frontier = (cells_[idx].flags & kFrontier) != 0;
         } else {
           frontier = frontiers_.contains(pack_key(k));
         }

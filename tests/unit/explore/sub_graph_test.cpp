@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "stage/core/alloc_guard.hpp"
+#include "stage/explore/local_explorer.hpp"
 #include "stage/explore/local_steps.hpp"
 #include "stage/explore/sub_graph.hpp"
 #include "synthetic_scans.hpp"
@@ -335,6 +336,41 @@ TEST(BuildSubGraph, SameSeedSameGraphAndOverflowIsCounted) {
 // One local iteration's steps after BuildSubGraph's warm-up allocate nothing
 // (the kd-tree build is left out: nanoflann allocates its nodes, see
 // stage/graph/point_index.hpp).
+// Visited candidates (docs/local_exploration.md): once the robot has reached
+// the frontier node it was sent to, frontier nodes near that place are no
+// candidates; without a new sweep nothing there changed, so the next
+// iteration must choose elsewhere (or find none).
+TEST(LocalExplorer, AReachedCandidateIsNotChosenAgain) {
+  map::MapConfig mc = test_map_config();
+  mc.unknown_traversable = true;  // aerial
+  map::WorldModel world(mc);
+  // The +x half of the room seen from x = -1: frontiers along the seen edge.
+  scan(world, room(flat), flat, {-1.0}, -std::numbers::pi / 2, std::numbers::pi / 2);
+  ExploreMissionOptions o;
+  LocalExplorer x(o, kAerial);
+  control::PathSegment seg{};
+  const ControllerView none{};
+  core::Time now = core::time_from_ns(1'000'000'000);
+  const RobotPose start{{-1.0, 0.0, 1.0}, 0.0};
+  ASSERT_TRUE(x.update(now, start, none, world.last_rays(), world, nullptr, seg));
+  ASSERT_EQ(x.state(), MissionState::kRunning);
+  ASSERT_FALSE(x.chosen_path().empty());
+  const Eigen::Vector3d first = x.chosen_path().back();
+  EXPECT_EQ(x.counters().visited, 0u);
+  // The robot arrives there (no new sweep: nothing is re-planned yet).
+  now += core::from_ms(100);
+  (void)x.update(now, RobotPose{first, 0.0}, none, {}, world, nullptr, seg);
+  EXPECT_EQ(x.counters().visited, 1u);
+  // The next iteration, from there, with the same map.
+  now += o.replan_period;
+  ASSERT_TRUE(x.update(now, RobotPose{first, 0.0}, none, world.last_rays(), world, nullptr, seg));
+  EXPECT_GT(x.last_iteration().visited_frontier_nodes, 0u);
+  if (x.state() == MissionState::kRunning) {
+    ASSERT_FALSE(x.chosen_path().empty());
+    EXPECT_GT((x.chosen_path().back() - first).norm(), o.visited_radius_m);
+  }
+}
+
 TEST(LocalSteps, AnIterationAllocatesNothingAfterConfiguration) {
   map::WorldModel world(test_map_config());
   scan(world, room(flat), flat, {-1.0}, -std::numbers::pi / 2, std::numbers::pi / 2);

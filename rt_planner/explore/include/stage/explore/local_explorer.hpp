@@ -86,13 +86,21 @@ struct ExploreMissionOptions {
   std::uint32_t max_edges_per_node = 32;
   /// RefinePathSegment: search radius around the segment's end [m] (0: off).
   double refine_radius_m = 0.8;
+  /// Visited candidates (docs/local_exploration.md, "Visited candidates"):
+  /// once the robot is within this of the frontier node it was sent to [m]
+  /// (horizontally for a legged robot), the place is remembered, and
+  /// frontier nodes this close to a remembered place are no candidates:
+  /// what still borders them after a visit cannot be seen from there (0: off).
+  double visited_radius_m = 1.0;
+  /// Places remembered (a ring: the oldest goes first).
+  std::uint32_t max_visited = 512;
   /// The traversability grid's side in cells (the refiner's buffers); set by
   /// the app from the `traversability:` section, not read from the file.
   std::uint32_t terrain_cells_per_side = 120;
 };
 
 /// Keys: replan_remaining_m, replan_period_ms, restamp_period_ms, max_nodes,
-/// max_edges_per_node, refine_radius_m, and the steps' sections
+/// max_edges_per_node, refine_radius_m, visited_radius_m, max_visited, and the steps' sections
 /// (planning_space, sampling, connections, legged, frontier_nodes, reward,
 /// segment: docs/local_exploration.md).
 void read_config(core::config::Node& node, ExploreMissionOptions& out);
@@ -123,6 +131,7 @@ struct ExploreCounters {
   std::uint64_t frontiers_dropped = 0;   ///< beyond the frontier buffer
   std::uint64_t nodes_dropped = 0, edges_dropped = 0;
   std::uint64_t gain_over_budget = 0;    ///< frontier nodes left without a gain by the budget
+  std::uint64_t visited = 0;             ///< candidates reached and remembered
 };
 
 /// The last iteration, for reports and pictures.
@@ -134,6 +143,7 @@ struct IterationView {
   std::uint32_t unreachable_frontier_nodes = 0;   ///< not reached from the robot's node
   std::uint32_t over_budget_frontier_nodes = 0;   ///< beyond frontier_nodes.max_gain_nodes
   std::uint32_t no_gain_frontier_nodes = 0;       ///< fewer than frontier_nodes.min_unknown_voxels unknown in sight
+  std::uint32_t visited_frontier_nodes = 0;       ///< near a visited candidate (no candidates)
   std::size_t frontiers = 0;
   Candidate candidate{};
   ReplanReason reason = ReplanReason::kNone;
@@ -198,6 +208,12 @@ class LocalExplorer {
   std::vector<Eigen::Vector3f> last_sweep_;  ///< the last sweep's returns (TunePlanningSpace)
   std::size_t last_sweep_count_ = 0;
   control::PathSegment segment_{};
+  std::vector<Eigen::Vector3d> visited_;  ///< ring of max_visited places
+  std::size_t visited_count_ = 0, visited_next_ = 0;
+  Eigen::Vector3d target_{Eigen::Vector3d::Zero()};  ///< the chosen frontier node
+  bool have_target_ = false;
+  void note_visit(const RobotPose& robot) noexcept;
+  bool near_visited(const Eigen::Vector3d& p) const noexcept;
   std::uint32_t next_id_ = 1;
   core::Time last_iteration_{};
   core::Time last_stamp_{};

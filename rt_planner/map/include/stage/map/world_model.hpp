@@ -210,7 +210,8 @@ class WorldModel {
   /// the axis-aligned box [lo, hi] (world, any corner order). The first
   /// out.size() are written to `out`; returns how many the box holds (more
   /// than out.size(): the rest was not written). Cost: O(box voxels) with a
-  /// flag read per loaded M_L cell and a hash lookup otherwise, or O(frontier
+  /// flag read per M_L cell (an unloaded one is loaded from M_G first, a
+  /// whole unseen brick at once) and a hash lookup outside M_L, or O(frontier
   /// set capacity) when the box holds more voxels than the set has slots
   /// (the cheaper of the two is taken; docs/local_exploration.md, "Windowed
   /// frontier query"). Order: key order (x, then y, then z) on the box path,
