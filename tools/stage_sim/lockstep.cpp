@@ -437,6 +437,7 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
                           {"edges_dropped", c.edges_dropped},
                           {"gain_over_budget", c.gain_over_budget},
                           {"visited", c.visited},
+                          {"sweep_integration_ms", ms(core.integration_latency())},
                           {"step_latency_ms",
                            {{"frontiers", ms(l.frontiers)},
                             {"tune", ms(l.tune)},

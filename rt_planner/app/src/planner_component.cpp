@@ -291,6 +291,7 @@ PlannerComponent::RunStats PlannerComponent::run_stats() const {
   RunStats r;
   r.counters = counters();
   r.latency = latency_.summary();
+  if (core_) r.integration = core_->integration_latency().summary();
   r.cpu_s = static_cast<double>(cpu_ns_.load(std::memory_order_acquire)) * 1e-9;
   if (core_ && core_->explorer() != nullptr) {
     r.has_mission = true;

@@ -1,6 +1,7 @@
 // The planner core: see stage/app/planner_core.hpp.
 #include "stage/app/planner_core.hpp"
 
+#include <chrono>
 #include <stdexcept>
 #include <utility>
 
@@ -31,6 +32,7 @@ explore::MissionState PlannerCore::mission_state() const noexcept {
 
 SweepOutcome PlannerCore::offer_sweep(const velodyne::Scan& scan, const map::PoseHistory* history,
                                       core::Time now, bool may_wait) noexcept {
+  const auto t0 = std::chrono::steady_clock::now();
   const std::size_t n = to_map_points(scan, points_);
   const map::ScanView view{std::span<const map::PointXYZT>(points_.data(), n), scan.stamp_start,
                            scan.stamp_end};
@@ -47,7 +49,11 @@ SweepOutcome PlannerCore::offer_sweep(const velodyne::Scan& scan, const map::Pos
   }
   waiting_ = false;
   counters_.points_dropped += scan.points().size() - n;
-  if (o == SweepOutcome::kIntegrated) new_sweep_ = true;  // its rays: world_->last_rays()
+  if (o == SweepOutcome::kIntegrated) {
+    new_sweep_ = true;  // its rays: world_->last_rays()
+    integration_latency_.record(
+        std::chrono::duration_cast<core::Duration>(std::chrono::steady_clock::now() - t0));
+  }
   switch (o) {
     case SweepOutcome::kIntegrated: ++counters_.scans_integrated; break;
     case SweepOutcome::kRefused: ++counters_.scans_refused; break;

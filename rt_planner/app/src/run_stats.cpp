@@ -28,6 +28,7 @@ std::string to_json(const RunStatsReport& r) {
   const PlannerComponent::RunStats& p = r.planner;
   nlohmann::ordered_json j;
   j["planner_latency_ms"] = latency_ms(p.latency);
+  j["sweep_integration_ms"] = latency_ms(p.integration);
   j["planner_cpu_s"] = p.cpu_s;
   j["planner_present"] = r.planner_present;
   j["planner_iterations"] = p.counters.iterations;

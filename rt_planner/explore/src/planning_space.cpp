@@ -74,17 +74,27 @@ PlanningSpace PlanningSpaceTuner::tune(const RobotPose& robot, std::span<const E
   const std::size_t stride = points_world.size() > options_.max_points
                                  ? (points_world.size() + options_.max_points - 1) / options_.max_points
                                  : 1;
-  const double min_range = options_.min_return_range_m;
+  const double min_range2 = options_.min_return_range_m * options_.min_return_range_m;
+  // PlanningSpace::to_local, with the yaw's cosine and sine taken once.
+  const double c = std::cos(space.yaw_rad);
+  const double sn = std::sin(space.yaw_rad);
   for (std::size_t i = 0; i < points_world.size(); i += stride) {
     const Eigen::Vector3d p = points_world[i].cast<double>();
     if (!p.allFinite()) continue;
-    const Eigen::Vector3d l = space.to_local(p);
-    const double horizontal = std::hypot(l.x(), l.y());
-    if (l.norm() < min_range) continue;
-    // Sector by azimuth: 0 forward, 1 left, 2 back, 3 right.
-    const double az = std::atan2(l.y(), l.x());
-    const int sector = static_cast<int>(std::floor((az + std::numbers::pi / 4) / (std::numbers::pi / 2))) & 3;
-    const auto u = static_cast<std::size_t>(sector);
+    const Eigen::Vector3d d = p - space.origin;
+    const Eigen::Vector3d l(c * d.x() + sn * d.y(), -sn * d.x() + c * d.y(), d.z());
+    const double horizontal2 = l.x() * l.x() + l.y() * l.y();
+    if (horizontal2 + l.z() * l.z() < min_range2) continue;
+    const double horizontal = std::sqrt(horizontal2);
+    // Sector by azimuth: 0 forward (|az| < 45 deg), 1 left, 2 back, 3 right,
+    // by comparing |x| and |y| (no atan2 per point; on a diagonal the
+    // point goes to forward or back).
+    std::size_t u = 0;
+    if (std::abs(l.x()) >= std::abs(l.y())) {
+      u = l.x() >= 0.0 ? 0 : 2;
+    } else {
+      u = l.y() > 0.0 ? 1 : 3;
+    }
     sector_ranges_[u][sector_count_[u]++] = static_cast<float>(horizontal);
     const std::size_t h = l.z() >= 0.0 ? 1 : 0;
     heights_[h][height_count_[h]++] = static_cast<float>(std::abs(l.z()));

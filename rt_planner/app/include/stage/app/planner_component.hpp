@@ -115,6 +115,7 @@ class PlannerComponent final : public Component {
   struct RunStats {
     Counters counters{};
     core::LatencyHistogram::Summary latency{};  ///< iterations with a scan
+    core::LatencyHistogram::Summary integration{};  ///< each integrated sweep (PlannerCore::offer_sweep)
     double cpu_s = 0.0;                         ///< the thread's CPU time at its end
     bool has_mission = false;
     explore::MissionState mission_state = explore::MissionState::kIdle;

@@ -37,6 +37,7 @@
 #include "stage/app/link_io.hpp"
 #include "stage/app/planner_options.hpp"
 #include "stage/control/types.hpp"
+#include "stage/core/latency_histogram.hpp"
 #include "stage/core/time.hpp"
 #include "stage/explore/local_explorer.hpp"
 #include "stage/explore/route.hpp"
@@ -94,6 +95,9 @@ class PlannerCore {
   explore::MissionState mission_state() const noexcept;
   const Counters& counters() const noexcept { return counters_; }
   const PlannerOptions& options() const noexcept { return options_; }
+  /// Wall time of each integrated sweep (offer_sweep: conversion, deskew,
+  /// map update, frontiers), reported beside the mission iterations'.
+  const core::LatencyHistogram& integration_latency() const noexcept { return integration_latency_; }
 
  private:
   bool plan_explore(core::Time now, const fw::RobotState& state, const ControllerFeedback* feedback,
@@ -109,6 +113,7 @@ class PlannerCore {
   bool new_sweep_ = false;  ///< a sweep was integrated since the last plan()
   bool waiting_ = false;  ///< the offered sweep was already counted in scans_held
   Counters counters_{};
+  core::LatencyHistogram integration_latency_;
 };
 
 }  // namespace stage::app

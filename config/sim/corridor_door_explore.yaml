@@ -1,0 +1,50 @@
+# stage_sim scenario (docs/simulator.md "Scenarios"): corridor_door.yaml with
+# no route: the legged robot explores the 30 m corridor and the room on its
+# own (the explore mission, docs/local_exploration.md), until local
+# exploration is exhausted or the time limit; the door closes once it is in
+# the room and far from the doorway.
+#   stage_sim --scenario config/sim/corridor_door_explore.yaml --mode hil --report out/
+scenario:
+  name: corridor_door_explore
+  robot: legged
+  planner_config: planner.yaml   # stage_planner's profile (relative to this file)
+  seed: 1
+  time_limit_s: 180
+
+world:
+  generate: {type: corridor_door, seed: 1, resolution_m: 0.2}
+
+# The world's sidecar start: (1.5, 0, 0) facing +x, the corridor's far end
+# is the door at x = 30 m, the room spans x 30.4..37.8 m, |y| <= 3.7 m; the
+# room's furniture is a box and a pillar at x 34..36.3, y -3..-1.
+
+lidar:
+  rpm: 600
+  range_noise_sigma_m: 0.01
+  dropout_probability: 0.01
+
+# RealSense D455 simulator (docs/depth.md): frames over UDP to 127.0.0.1:9750
+# classified by stage_planner's depth thread (hil) or the same step in lockstep
+# (docs/simulator.md "Depth and terrain").
+depth:
+  enabled: true
+  mount: {x_m: 0.3, z_m: 0.45, pitch_deg: 20}
+  camera: {width: 212, height: 120, rate_hz: 10, pixel_stride: 1}
+  class_images_at_s: [3, 20]
+
+robot_model: {radius_m: 0.3, body_height_m: 0.6, step_height_m: 0.25}
+
+base:
+  initial_mode: autonomous
+
+scene:
+  events:
+    # Armed once the robot is inside the room (past the doorway), then fired
+    # when it is more than 5 m from the door: the door closes behind it.
+    - name: door_closes
+      action: close_region
+      region: door
+      after_robot_in_min_m: [31.0, -3.7, -1.0]
+      after_robot_in_max_m: [37.8, 3.7, 3.0]
+      when_hidden: true
+      hidden_distance_m: 5.0
