@@ -16,33 +16,6 @@ double uniform01(std::mt19937_64& rng) noexcept {
 
 }  // namespace
 
-SpatialHash::SpatialHash(std::uint32_t max_nodes, std::uint32_t buckets)
-    : head_(buckets, kNone), next_(max_nodes, kNone), cell_(max_nodes) {}
-
-void SpatialHash::clear(double cell_m) noexcept {
-  cell_m_ = cell_m > 1e-6 ? cell_m : 1e-6;
-  std::fill(head_.begin(), head_.end(), kNone);
-}
-
-std::array<int, 3> SpatialHash::cell_of(const Eigen::Vector3d& p) const noexcept {
-  return {static_cast<int>(std::floor(p.x() / cell_m_)), static_cast<int>(std::floor(p.y() / cell_m_)),
-          static_cast<int>(std::floor(p.z() / cell_m_))};
-}
-
-std::uint32_t SpatialHash::bucket_of(const std::array<int, 3>& c) const noexcept {
-  const auto h = static_cast<std::uint32_t>(c[0]) * 73856093u ^ static_cast<std::uint32_t>(c[1]) * 19349663u ^
-                 static_cast<std::uint32_t>(c[2]) * 83492791u;
-  return h % static_cast<std::uint32_t>(head_.size());
-}
-
-void SpatialHash::insert(graph::NodeId id, const Eigen::Vector3d& p) noexcept {
-  if (id >= next_.size()) return;
-  cell_[id] = cell_of(p);
-  const std::uint32_t b = bucket_of(cell_[id]);
-  next_[id] = head_[b];
-  head_[b] = id;
-}
-
 SubGraphBuilder::SubGraphBuilder(const LocalExploreOptions& options, std::uint32_t max_nodes)
     : options_(options), max_nodes_(max_nodes), hash_(max_nodes, 4096) {
   validate(options_);

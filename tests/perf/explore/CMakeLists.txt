@@ -1,3 +1,10 @@
+# One UpdateGlobalGraph into a global graph G_G of 1k, 20k and 100k nodes
+# (docs/local_exploration.md, "Global graph"; docs/perf/global_graph.md).
+if(TARGET stage::explore)
+  stage_add_benchmark(explore_global_graph_bench
+    SOURCES global_graph_bench.cpp
+    LIBS stage::explore)
+endif()
 if(NOT TARGET stage::explore OR NOT TARGET stage::sim)
   return()
 endif()

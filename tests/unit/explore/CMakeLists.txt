@@ -12,4 +12,8 @@ if(TARGET stage::map AND TARGET stage::graph)
   stage_add_test(explore_planning_space_test SOURCES planning_space_test.cpp LIBS stage::explore LABELS unit)
   stage_add_test(explore_sub_graph_test SOURCES sub_graph_test.cpp LIBS stage::explore stage::alloc_guard LABELS unit)
   target_include_directories(explore_sub_graph_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../../perf/map)
+  # The global graph G_G (docs/local_exploration.md, "Global graph").
+  stage_add_test(explore_global_graph_test SOURCES global_graph_test.cpp
+                 LIBS stage::explore stage::alloc_guard LABELS unit)
+  target_include_directories(explore_global_graph_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../../perf/explore)
 endif()

@@ -48,6 +48,7 @@
 #include "stage/control/types.hpp"
 #include "stage/explore/local_options.hpp"
 #include "stage/explore/planning_space.hpp"
+#include "stage/explore/spatial_hash.hpp"
 #include "stage/graph/graph.hpp"
 #include "stage/map/world_model.hpp"
 
@@ -58,47 +59,6 @@ struct RobotBody {
   control::RobotType type = control::RobotType::kLegged;
   double height_m = 0.7;  ///< body height above the ground contact [m] (legged)
 };
-
-/// Uniform grid hash of node positions (fixed buckets, chains through the
-/// node ids) for radius queries. Allocates at construction only.
-class SpatialHash {
- public:
-  SpatialHash(std::uint32_t max_nodes, std::uint32_t buckets);
-  void clear(double cell_m) noexcept;
-  void insert(graph::NodeId id, const Eigen::Vector3d& p) noexcept;  ///< id < max_nodes
-  /// Calls fn(id) for every inserted node within radius_m of p (each once).
-  template <class Fn>
-  void for_each_within(const Eigen::Vector3d& p, double radius_m, const std::vector<Eigen::Vector3d>& positions,
-                       Fn&& fn) const noexcept;
-
- private:
-  std::array<int, 3> cell_of(const Eigen::Vector3d& p) const noexcept;
-  std::uint32_t bucket_of(const std::array<int, 3>& c) const noexcept;
-
-  double cell_m_ = 1.0;
-  std::vector<std::uint32_t> head_;                // per bucket, kNone when empty
-  std::vector<std::uint32_t> next_;                // per node
-  std::vector<std::array<int, 3>> cell_;           // per node
-  static constexpr std::uint32_t kNone = 0xFFFFFFFFu;
-};
-
-template <class Fn>
-void SpatialHash::for_each_within(const Eigen::Vector3d& p, double radius_m, const std::vector<Eigen::Vector3d>& positions,
-                                  Fn&& fn) const noexcept {
-  const std::array<int, 3> c = cell_of(p);
-  const int reach = static_cast<int>(std::ceil(radius_m / cell_m_));
-  const double r2 = radius_m * radius_m;
-  for (int dx = -reach; dx <= reach; ++dx)
-    for (int dy = -reach; dy <= reach; ++dy)
-      for (int dz = -reach; dz <= reach; ++dz) {
-        const std::array<int, 3> q{c[0] + dx, c[1] + dy, c[2] + dz};
-        for (std::uint32_t id = head_[bucket_of(q)]; id != kNone; id = next_[id]) {
-          // Buckets are shared by cells: only this cell's nodes, so each node is seen once.
-          if (cell_[id] != q) continue;
-          if ((positions[id] - p).squaredNorm() <= r2) fn(static_cast<graph::NodeId>(id));
-        }
-      }
-}
 
 struct SampleStats {
   std::uint32_t draws = 0;
