@@ -154,7 +154,8 @@ if [ -f "$SIM_OUT/report.json" ]; then
   if ! python3 - "$SIM_OUT/report.json" <<'PY'
 import json, sys
 r = json.load(open(sys.argv[1]))
-print(f"report: mission {r['mission_state']}, {r['sim_time_s']:.1f} s, {r['distance_m']:.1f} m, "
+print(f"report: {r.get('outcome', r['mission_state'])} (planner's mission: {r['mission_state']}), "
+      f"{r['sim_time_s']:.1f} s, {r['distance_m']:.1f} m, "
       f"coverage {100 * r['coverage']:.1f} % of the {r['reachable_volume_m3']:.1f} m3 reachable "
       f"(explored {r['explored_volume_m3']:.1f} m3, walls' cells included), collisions {len(r['collisions'])}, "
       f"planner latency p50/p99/max {r['planner_latency_ms']['p50']:.2f}/"

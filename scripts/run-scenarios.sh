@@ -47,7 +47,7 @@ for d in sorted(os.listdir(out)):
         + (f"{e['reaction_s']:.1f} s" if isinstance(e.get('reaction_s'), (int, float)) else "-")
         for e in r["events"]) or "-"
     lat = r["planner_latency_ms"]
-    rows.append(f"| {r['scenario']} | {r['mode']} | {r['mission_state']} | {r['sim_time_s']:.0f} | "
+    rows.append(f"| {r['scenario']} | {r['mode']} | {r.get('outcome', r['mission_state'])} | {r['sim_time_s']:.0f} | "
                 f"{r['distance_m']:.0f} | {r['explored_volume_m3']:.0f} | {r['reachable_volume_m3']:.0f} | "
                 f"{100 * r['coverage']:.1f} | {len(r['collisions'])} | "
                 f"{lat['p50']:.1f} / {lat['p99']:.1f} / {lat['max']:.1f} | {r['planner_cpu_s']:.1f} | {ev} |")

@@ -22,9 +22,9 @@
 namespace stage::sim {
 namespace {
 
-constexpr std::array<std::string_view, 17> kStandardKeys = {
+constexpr std::array<std::string_view, 18> kStandardKeys = {
     "format_version",      "scenario",      "mode",       "seed",
-    "sim_time_s",          "mission_state", "coverage",   "explored_volume_m3",
+    "sim_time_s",          "outcome",       "mission_state", "coverage",   "explored_volume_m3",
     "reachable_volume_m3", "distance_m",    "collisions", "collision_count",
     "planner_latency_ms",  "planner_cpu_s", "events",     "series",
     "map_accuracy"};
@@ -250,6 +250,7 @@ nlohmann::json to_json(const RunReport& r) {
   j["mode"] = r.mode;
   j["seed"] = r.seed;
   j["sim_time_s"] = num(r.sim_time_s);
+  j["outcome"] = r.outcome;
   j["mission_state"] = r.mission_state;
   j["coverage"] = num(r.coverage);
   j["explored_volume_m3"] = num(r.explored_volume_m3);
@@ -313,6 +314,8 @@ RunReport from_json(const nlohmann::json& j) {
   r.scenario = get_string(j, "scenario");
   r.mode = get_string(j, "mode");
   r.mission_state = get_string(j, "mission_state");
+  // Reports written before the outcome had its own key: none.
+  if (j.contains("outcome")) r.outcome = get_string(j, "outcome");
   {
     const nlohmann::json& seed = member(j, "seed", "");
     if (!seed.is_number_integer() ||

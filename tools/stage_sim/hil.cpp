@@ -536,7 +536,7 @@ RunResult run_hil(const Scenario& sc, const RunOptions& options, std::ostream& o
 
   RunResult result;
   result.outcome = outcome;
-  result.report = rec.make_report(now, outcome);
+  result.report = rec.make_report(now, outcome, "unknown");
   auto& r = result.report;
   nlohmann::json stats;
   {
@@ -558,6 +558,10 @@ RunResult run_hil(const Scenario& sc, const RunOptions& options, std::ostream& o
     r.planner_latency_ms.max = l.value("max", 0.0);
   }
   r.planner_cpu_s = stats.value("planner_cpu_s", 0.0);
+  // The planner's own final state, from its --stats-out.
+  if (stats.contains("mission_state") && stats["mission_state"].is_string()) {
+    r.mission_state = stats["mission_state"].get<std::string>();
+  }
   r.extra["planner"] = stats;
   r.extra["planner_exit_code"] = planner_exit;
   r.extra["lidar"] = {{"packets_sent", lidar.sent()},

@@ -334,7 +334,7 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
 
   RunResult result;
   result.outcome = outcome;
-  result.report = rec.make_report(now, outcome);
+  result.report = rec.make_report(now, outcome, std::string(explore::to_string(mission_state())));
   auto& r = result.report;
   r.planner_latency_ms.p50 = core::to_ms(planner_latency.percentile(50.0));
   r.planner_latency_ms.p99 = core::to_ms(planner_latency.percentile(99.0));

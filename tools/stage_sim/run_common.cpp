@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <ostream>
 #include <stdexcept>
+#include <utility>
 
 namespace stage::sim_tool {
 
@@ -192,13 +193,14 @@ void RunRecorder::progress(core::Time now, std::string_view mission, std::size_t
   out_ << line << std::endl;
 }
 
-sim::RunReport RunRecorder::make_report(core::Time now, RunOutcome outcome) const {
+sim::RunReport RunRecorder::make_report(core::Time now, RunOutcome outcome, std::string mission_state) const {
   sim::RunReport r;
   r.scenario = scenario_.name;
   r.mode = mode_;
   r.seed = options_.seed;
   r.sim_time_s = sim_time_s(now);
-  r.mission_state = std::string(to_string(outcome));
+  r.outcome = std::string(to_string(outcome));
+  r.mission_state = std::move(mission_state);
   r.coverage = latest_.coverage;
   r.explored_volume_m3 = latest_.explored_volume_m3;
   r.reachable_volume_m3 = coverage_.reachable_volume_m3();

@@ -73,7 +73,9 @@ class RunRecorder {
   const sim::CoverageSample& latest() const noexcept { return latest_; }
 
   /// The report's common part; the caller adds planner figures and extras.
-  sim::RunReport make_report(core::Time now, RunOutcome outcome) const;
+  /// `mission_state`: the planner's own final state (report.json
+  /// `mission_state`, beside `outcome`).
+  sim::RunReport make_report(core::Time now, RunOutcome outcome, std::string mission_state) const;
   /// Compares `explored` (the final map; nullable) with the ground truth
   /// into report.map_accuracy (docs/sim_report.md "Map accuracy"), then
   /// writes report.json and both pictures (with the traversability grid

@@ -130,6 +130,9 @@ TEST(Hil, ExploreMissionThroughTheRealStagePlannerProcess) {
   EXPECT_GT(planner["explore"]["iterations"].get<std::uint64_t>(), 5U);
   EXPECT_GT(planner["explore"]["segments_issued"].get<std::uint64_t>(), 3U);
   EXPECT_NE(planner["mission_state"].get<std::string>(), "none");
+  // report.json: the run's outcome and, beside it, the planner's own state.
+  EXPECT_EQ(r.report.outcome, std::string(to_string(r.outcome)));
+  EXPECT_EQ(r.report.mission_state, planner["mission_state"].get<std::string>());
   // Planning never held up scan intake: every packet arrived, no scan dropped.
   const std::uint64_t sent = r.report.extra["lidar"]["packets_sent"].get<std::uint64_t>();
   EXPECT_EQ(planner["lidar"]["packets"].get<std::uint64_t>(), sent);

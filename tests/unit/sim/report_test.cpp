@@ -35,6 +35,7 @@ RunReport sample_report() {
   RunReport r;
   r.scenario = "corridor_door";
   r.mode = "lockstep";
+  r.outcome = "complete";
   r.mission_state = "completed";
   r.seed = 18446744073709551615ULL;  // largest uint64 survives
   r.sim_time_s = 612.5;
@@ -97,6 +98,7 @@ TEST(SimReport, JsonHasEveryRequiredKeyWithTheRightType) {
   EXPECT_TRUE(j.at("seed").is_number_unsigned());
   EXPECT_TRUE(j.at("sim_time_s").is_number());
   EXPECT_TRUE(j.at("mission_state").is_string());
+  EXPECT_EQ(j.at("outcome"), "complete");
   ASSERT_TRUE(j.at("coverage").is_number());
   EXPECT_GE(j.at("coverage").get<double>(), 0.0);
   EXPECT_LE(j.at("coverage").get<double>(), 1.0);
@@ -137,6 +139,7 @@ TEST(SimReport, JsonRoundTripKeepsEveryField) {
   EXPECT_EQ(b.scenario, r.scenario);
   EXPECT_EQ(b.mode, r.mode);
   EXPECT_EQ(b.mission_state, r.mission_state);
+  EXPECT_EQ(b.outcome, r.outcome);
   EXPECT_EQ(b.seed, r.seed);
   EXPECT_DOUBLE_EQ(b.sim_time_s, r.sim_time_s);
   EXPECT_DOUBLE_EQ(b.coverage, r.coverage);

@@ -159,6 +159,9 @@ void expect_explored(const RunResult& r) {
   EXPECT_TRUE(r.outcome == RunOutcome::kTimeout || r.outcome == RunOutcome::kExhausted) << to_string(r.outcome);
   EXPECT_TRUE(r.report.collisions.empty());
   EXPECT_GT(r.report.distance_m, 5.0);  // it left its start on its own
+  // report.json: the outcome, and beside it the planner's own state.
+  EXPECT_EQ(r.report.outcome, std::string(to_string(r.outcome)));
+  EXPECT_EQ(r.report.mission_state, r.outcome == RunOutcome::kExhausted ? "local_exhausted" : "running");
   const auto& x = r.report.extra["explore"];
   EXPECT_GT(x["iterations"].get<std::uint64_t>(), 10U);
   EXPECT_GT(x["segments_issued"].get<std::uint64_t>(), 5U);

@@ -57,7 +57,13 @@ struct SeriesRow {
 struct RunReport {
   std::string scenario;
   std::string mode;           ///< "hil" or "lockstep"
-  std::string mission_state;  ///< final mission state
+  /// How the run ended: complete, timeout, collision, local_exhausted,
+  /// aborted, error (stage_sim's RunOutcome).
+  std::string outcome;
+  /// The planner's own final mission state (the explore mission: idle,
+  /// running, local_exhausted; the route mission: running, complete,
+  /// aborted), next to the outcome.
+  std::string mission_state;
   std::uint64_t seed = 0;
   double sim_time_s = 0.0;           ///< [s]
   double coverage = 0.0;             ///< [0, 1]
