@@ -416,6 +416,11 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
                                          {"over_budget_frontier_nodes", v.over_budget_frontier_nodes},
                                          {"no_gain_frontier_nodes", v.no_gain_frontier_nodes},
                                          {"visited_frontier_nodes", v.visited_frontier_nodes},
+                                         {"global_inserted", v.global.inserted},
+                                         {"global_merged", v.global.merged},
+                                         {"global_overlap_nodes", v.global.overlap_nodes},
+                                         {"global_collision_checks", v.global.collision_checks},
+                                         {"global_edges_added", v.global.edges_added},
                                          {"reachable_frontier_nodes", v.candidate.reachable},
                                          {"in_view", v.candidate.in_view},
                                          {"visibility_m", v.space.visibility_m()},
@@ -437,6 +442,11 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
                           {"edges_dropped", c.edges_dropped},
                           {"gain_over_budget", c.gain_over_budget},
                           {"visited", c.visited},
+                          {"global_nodes", x->global_graph().graph().node_count()},
+                          {"global_edges", x->global_graph().graph().edge_count()},
+                          {"global_collision_checks", c.global_collision_checks},
+                          {"global_nodes_dropped", c.global_nodes_dropped},
+                          {"global_edges_dropped", c.global_edges_dropped},
                           {"sweep_integration_ms", ms(core.integration_latency())},
                           {"step_latency_ms",
                            {{"frontiers", ms(l.frontiers)},
@@ -446,6 +456,7 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
                             {"gain", ms(l.gain)},
                             {"dijkstra", ms(l.dijkstra)},
                             {"candidate", ms(l.candidate)},
+                            {"global", ms(l.global)},
                             {"iteration", ms(l.iteration)}}}};
   }
   r.extra["steps"] = seq;

@@ -316,6 +316,15 @@ void add_local_plan(const explore::LocalExplorer& explorer, sim::TopDownInputs& 
   }
   const auto path = explorer.chosen_path();
   in.chosen_path.assign(path.begin(), path.end());
+  // The global graph G_G (UpdateGlobalGraph of every iteration).
+  const graph::Graph& gg = explorer.global_graph().graph();
+  in.graph_edges.clear();
+  in.graph_edges.reserve(gg.edge_count());
+  for (graph::NodeId n = 0; n < gg.node_count(); ++n) {
+    for (const graph::Edge& e : gg.neighbours(n)) {
+      if (n < e.to) in.graph_edges.emplace_back(gg.position(n), gg.position(e.to));
+    }
+  }
 }
 
 void RunRecorder::write(sim::RunReport& report, const octomap::OcTree* explored,

@@ -300,8 +300,11 @@ PlannerComponent::RunStats PlannerComponent::run_stats() const {
     r.explore = core_->explorer()->counters();
     r.has_explore = true;
     const auto& l = core_->explorer()->latencies();
-    r.step_latency = {l.frontiers.summary(), l.tune.summary(), l.sample.summary(), l.connect.summary(),
-                      l.gain.summary(), l.dijkstra.summary(), l.candidate.summary(), l.iteration.summary()};
+    r.step_latency = {l.frontiers.summary(), l.tune.summary(),     l.sample.summary(),
+                      l.connect.summary(),   l.gain.summary(),     l.dijkstra.summary(),
+                      l.candidate.summary(), l.global.summary(),   l.iteration.summary()};
+    r.global_nodes = core_->explorer()->global_graph().graph().node_count();
+    r.global_edges = core_->explorer()->global_graph().graph().edge_count();
   } else if (mission_) {
     r.has_mission = true;
     r.mission_state = mission_->state();

@@ -48,10 +48,10 @@ std::string to_json(const RunStatsReport& r) {
   j["segments_written"] = p.counters.segments_written;
   j["mission_no_state"] = p.counters.mission_no_state;
   {
-    static constexpr const char* kSteps[8] = {"frontiers", "tune", "sample", "connect",
-                                              "gain", "dijkstra", "candidate", "iteration"};
+    static constexpr const char* kSteps[9] = {"frontiers", "tune", "sample", "connect", "gain",
+                                              "dijkstra", "candidate", "global", "iteration"};
     nlohmann::ordered_json steps;
-    for (std::size_t i = 0; i < 8; ++i) steps[kSteps[i]] = latency_ms(p.step_latency[i]);
+    for (std::size_t i = 0; i < 9; ++i) steps[kSteps[i]] = latency_ms(p.step_latency[i]);
     const explore::ExploreCounters& e = p.explore;
     j["explore"] = {{"present", p.has_explore},
                     {"iterations", e.iterations},
@@ -67,6 +67,11 @@ std::string to_json(const RunStatsReport& r) {
                     {"edges_dropped", e.edges_dropped},
                     {"gain_over_budget", e.gain_over_budget},
                     {"visited", e.visited},
+                    {"global_nodes", p.global_nodes},
+                    {"global_edges", p.global_edges},
+                    {"global_collision_checks", e.global_collision_checks},
+                    {"global_nodes_dropped", e.global_nodes_dropped},
+                    {"global_edges_dropped", e.global_edges_dropped},
                     {"step_latency_ms", steps}};
   }
   j["map_nodes"] = p.map_nodes;

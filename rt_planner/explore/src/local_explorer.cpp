@@ -32,6 +32,7 @@ void read_config(Node& node, ExploreMissionOptions& out) {
   node.get("refine_radius_m", out.refine_radius_m, Range<double>{0.0, 5.0});
   node.get("visited_radius_m", out.visited_radius_m, Range<double>{0.0, 10.0});
   node.get("max_visited", out.max_visited, Range<std::uint32_t>{1U, 100000U});
+  if (node.has("global")) read_config(node.child("global"), out.global);
   read_config(node, out.steps);
 }
 
@@ -59,6 +60,7 @@ LocalExplorer::LocalExplorer(const ExploreMissionOptions& options, const RobotBo
       builder_(options.steps, options.max_nodes),
       rays_(options.steps.frontier_nodes.gain_rays),
       graph_(capacity_of(options)),
+      global_(options.global, options.max_nodes),
       paths_(options.max_nodes),
       frontier_index_(options.steps.frontier_nodes.max_frontiers),
       refiner_(options.terrain_cells_per_side),
@@ -232,6 +234,17 @@ void LocalExplorer::iterate(core::Time now, const RobotPose& robot, std::span<co
   counters_.edges_dropped += graph_.counters().edges_dropped - edges_dropped0;
   view_.nodes = graph_.node_count();
   view_.edges = graph_.edge_count();
+
+  // UpdateGlobalGraph: S_G^i into G_G, collision checks on the overlap with
+  // the previous sub-graph only (Algorithm 2).
+  t = Clock::now();
+  view_.global = global_.insert_sub_graph(graph_, space, [&world](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    return world.segment_free(a, b);
+  });
+  counters_.global_collision_checks += view_.global.collision_checks;
+  counters_.global_nodes_dropped += view_.global.nodes_dropped;
+  counters_.global_edges_dropped += view_.global.edges_dropped;
+  latency_.global.record(since(t));
 
   // DijkstraPathsToFrontierNodes from the robot's node (0), first: only the
   // frontier nodes it reaches can be a candidate, and only they get a gain.

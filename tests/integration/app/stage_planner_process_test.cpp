@@ -95,8 +95,10 @@ TEST(StagePlannerProcess, SendsReadyThenPetsAtHalfTheWatchdogThenStopsOnSigterm)
   EXPECT_TRUE(wait_for_line(sock, "STOPPING=1", 1000, &seen));
   EXPECT_THAT(child.err(), HasSubstr("SIGTERM received"));
   // The supervisor waits with ppoll between pets: a busy loop would burn the
-  // whole ~1.2 s of the run. CPU time, not wall time.
-  EXPECT_LT(core::to_ms(child.cpu_time()), 400.0);
+  // whole ~1.2 s of the run. CPU time, not wall time; start-up (the world
+  // model and the explore mission's sub-graph and global graph storage, about
+  // 100 MB touched) takes 0.25-0.5 s of it.
+  EXPECT_LT(core::to_ms(child.cpu_time()), 800.0);
 }
 
 TEST(StagePlannerProcess, SigintAlsoStopsCleanly) {

@@ -90,11 +90,14 @@ TEST(MissionConfig, RouteMissionIsReadPlanarForLeggedAndTheRouteFileResolvedNext
   const AppConfig abs = load_app_config(kSim, {{"planner.mission.type", "route"},
                                                {"planner.mission.route_file", "/srv/r.yaml", true}});
   EXPECT_EQ(abs.planner->mission->route_file, "/srv/r.yaml");
-  EXPECT_FALSE(load_app_config(kSim).planner->mission.has_value());
+  // The shipped simulation profile explores by default.
+  const AppConfig shipped = load_app_config(kSim);
+  ASSERT_TRUE(shipped.planner->mission.has_value());
+  EXPECT_EQ(shipped.planner->mission->type, MissionType::kExplore);
 }
 
 TEST(MissionConfig, MissionNeedsATypeAndMayLeaveTheRouteFileToTheCommandLine) {
-  EXPECT_THAT(error_of({{"planner.mission.goal_tolerance_m", "0.5"}}), HasSubstr("planner.mission.type: is required"));
+  EXPECT_THAT(error_of({{"planner.mission", "{goal_tolerance_m: 0.5}"}}), HasSubstr("planner.mission.type: is required"));
   // A profile may tune the mission and leave the route to --route.
   const AppConfig c = load_app_config(kSim, {{"planner.mission", "{type: route, goal_tolerance_m: 0.5}"}});
   ASSERT_TRUE(c.planner && c.planner->mission);
@@ -106,11 +109,15 @@ TEST(MissionConfig, MissionNeedsATypeAndMayLeaveTheRouteFileToTheCommandLine) {
   EXPECT_THAT(error_of({{"planner.mission", "{type: explore, route_file: r.yaml}"}}),
               HasSubstr("mission.route_file is for type route"));
   const AppConfig x = load_app_config(kSim, {{"planner.mission", "{type: explore}"},
-                                             {"planner.explore", "{replan_period_ms: 500, sampling: {seed: 7}}"}});
+                                             {"planner.explore", "{replan_period_ms: 500, sampling: {seed: 7}, "
+                                                                 "visited_radius_m: 1.5, global: {max_nodes: 5000}}"}});
   ASSERT_TRUE(x.planner && x.planner->mission);
   EXPECT_EQ(x.planner->mission->type, MissionType::kExplore);
   EXPECT_EQ(x.planner->explore.replan_period, core::from_ms(500));
   EXPECT_EQ(x.planner->explore.steps.sampling.seed, 7U);
+  EXPECT_EQ(x.planner->explore.visited_radius_m, 1.5);
+  EXPECT_EQ(x.planner->explore.global.max_nodes, 5000U);
+  EXPECT_THAT(error_of({{"planner.explore", "{global: {nodes: 3}}"}}), HasSubstr("planner.explore.global.nodes: unknown key"));
   EXPECT_EQ(x.planner->explore.terrain_cells_per_side, x.traversability.cells_per_side());
   EXPECT_THAT(error_of({{"planner.explore", "{sampling: {draws: 3}}"}}), HasSubstr("planner.explore.sampling.draws: unknown key"));
   EXPECT_THAT(error_of({{"planner.mission", "{type: route, route_file: r.yaml, speed: 3}"}}),

@@ -126,10 +126,11 @@ class PlannerComponent final : public Component {
     std::uint64_t map_nodes = 0;
     std::uint64_t frontiers = 0;
     /// The explore mission (has_explore): its counters and per-step latency
-    /// (frontiers, tune, sample, connect, gain, dijkstra, candidate, iteration).
+    /// (frontiers, tune, sample, connect, gain, dijkstra, candidate, global, iteration).
     bool has_explore = false;
     explore::ExploreCounters explore{};
-    std::array<core::LatencyHistogram::Summary, 8> step_latency{};
+    std::array<core::LatencyHistogram::Summary, 9> step_latency{};
+    std::uint32_t global_nodes = 0, global_edges = 0;  ///< G_G at stop
   };
   RunStats run_stats() const;
 

@@ -46,6 +46,7 @@
 #include "stage/control/types.hpp"
 #include "stage/core/latency_histogram.hpp"
 #include "stage/core/time.hpp"
+#include "stage/explore/global_graph.hpp"
 #include "stage/explore/local_options.hpp"
 #include "stage/explore/local_steps.hpp"
 #include "stage/explore/planning_space.hpp"
@@ -94,13 +95,16 @@ struct ExploreMissionOptions {
   double visited_radius_m = 1.0;
   /// Places remembered (a ring: the oldest goes first).
   std::uint32_t max_visited = 512;
+  /// UpdateGlobalGraph (`planner.explore.global`; docs/local_exploration.md,
+  /// "Global graph"): every iteration's sub-graph is stitched into G_G.
+  GlobalGraphOptions global{};
   /// The traversability grid's side in cells (the refiner's buffers); set by
   /// the app from the `traversability:` section, not read from the file.
   std::uint32_t terrain_cells_per_side = 120;
 };
 
 /// Keys: replan_remaining_m, replan_period_ms, restamp_period_ms, max_nodes,
-/// max_edges_per_node, refine_radius_m, visited_radius_m, max_visited, and the steps' sections
+/// max_edges_per_node, refine_radius_m, visited_radius_m, max_visited, global, and the steps' sections
 /// (planning_space, sampling, connections, legged, frontier_nodes, reward,
 /// segment: docs/local_exploration.md).
 void read_config(core::config::Node& node, ExploreMissionOptions& out);
@@ -118,6 +122,7 @@ struct StepLatencies {
   core::LatencyHistogram gain;        ///< NearestNeighboursLookup + ComputeVolumetricGain
   core::LatencyHistogram dijkstra;    ///< DijkstraPathsToFrontierNodes
   core::LatencyHistogram candidate;   ///< ComputeCandidatePath + SegmentPath + RefinePathSegment
+  core::LatencyHistogram global;      ///< UpdateGlobalGraph (InsertSubGraphs, DetectOverlap, FormConnections on the overlap)
   core::LatencyHistogram iteration;   ///< the whole iteration
 };
 
@@ -132,6 +137,8 @@ struct ExploreCounters {
   std::uint64_t nodes_dropped = 0, edges_dropped = 0;
   std::uint64_t gain_over_budget = 0;    ///< frontier nodes left without a gain by the budget
   std::uint64_t visited = 0;             ///< candidates reached and remembered
+  std::uint64_t global_collision_checks = 0;  ///< UpdateGlobalGraph's checks, all iterations
+  std::uint64_t global_nodes_dropped = 0, global_edges_dropped = 0;  ///< G_G full (counted, never a crash)
 };
 
 /// The last iteration, for reports and pictures.
@@ -144,6 +151,7 @@ struct IterationView {
   std::uint32_t over_budget_frontier_nodes = 0;   ///< beyond frontier_nodes.max_gain_nodes
   std::uint32_t no_gain_frontier_nodes = 0;       ///< fewer than frontier_nodes.min_unknown_voxels unknown in sight
   std::uint32_t visited_frontier_nodes = 0;       ///< near a visited candidate (no candidates)
+  GlobalUpdate global{};                          ///< what UpdateGlobalGraph did
   std::size_t frontiers = 0;
   Candidate candidate{};
   ReplanReason reason = ReplanReason::kNone;
@@ -176,6 +184,8 @@ class LocalExplorer {
   std::span<const FrontierNode> frontier_nodes() const noexcept { return {fnodes_.data(), fnode_count_}; }
   /// The current segment (count 0 before the first).
   const control::PathSegment& segment() const noexcept { return segment_; }
+  /// The global graph G_G built from every iteration's sub-graph.
+  const GlobalGraph& global_graph() const noexcept { return global_; }
   /// The path to the chosen frontier node of the last iteration.
   std::span<const Eigen::Vector3d> chosen_path() const noexcept { return {path_.data(), path_count_}; }
   const ExploreMissionOptions& options() const noexcept { return options_; }
@@ -194,6 +204,7 @@ class LocalExplorer {
   SubGraphBuilder builder_;
   map::GainRays rays_;
   graph::Graph graph_;
+  GlobalGraph global_;
   graph::ShortestPaths paths_;
   graph::PointIndex frontier_index_;
   traversability::SegmentEndRefiner refiner_;
