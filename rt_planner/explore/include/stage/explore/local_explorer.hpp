@@ -6,6 +6,8 @@
 //       bounds, WorldModel::frontiers_in_box, into a kd-tree, PointIndex)
 //   TunePlanningSpace     PlanningSpaceTuner::tune (the last sweep's returns)
 //   SampleNodes, FormConnections, BuildSubGraph   SubGraphBuilder::build
+//   UpdateGlobalGraph     GlobalGraph::insert_sub_graph (Algorithm 2: the
+//       sub-graph into G_G, collision checks on the overlap only)
 //   DijkstraPathsToFrontierNodes   graph::ShortestPaths::run from node 0
 //       (before the gain: only the nodes it reaches can be a candidate)
 //   NearestNeighboursLookup + ComputeVolumetricGain   mark_frontier_nodes
