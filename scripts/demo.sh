@@ -1,24 +1,26 @@
 #!/usr/bin/env bash
 # demo.sh BUILD_DIR: the most complete run of stage_planner there is today.
 #
-# The exploration planner (STAGE local/global graphs) is not built yet; the
-# mission is a waypoint route. The demo: the real VLP-16 capture
-# (../shared/data/velodyne) summarised and decoded by stage_pcap, every
-# shipped robot profile validated with --check, a broken profile rejected
-# with every problem listed, the real stage_planner process on
-# config/sim/replay.yaml under a stand-in for systemd (a python3 notify
-# socket: READY=1, STATUS=, WATCHDOG=1) while stage_pcap replays the capture
-# into its lidar_rx thread; then the main job: stage_sim runs the
-# corridor_door scenario in hil mode against a separate stage_planner
-# process (VLP-16 packets over UDP, the base firmware over the UDP CAN
-# tunnel, depth frames over UDP), the robot walks the route through
-# stage_planner's controller, the door closes behind it, and the run's
-# report and pictures are written; the packets it sent are recorded as a
-# pcap and summarised by stage_pcap.
+# The demo: the real VLP-16 capture (../shared/data/velodyne) summarised and
+# decoded by stage_pcap, every shipped robot profile validated with --check,
+# a broken profile rejected with every problem listed, the real
+# stage_planner process on config/sim/replay.yaml under a stand-in for
+# systemd (a python3 notify socket: READY=1, STATUS=, WATCHDOG=1) while
+# stage_pcap replays the capture into its lidar_rx thread; then the main
+# job: stage_sim runs the corridor_door_explore scenario in hil mode against
+# a separate stage_planner process (VLP-16 packets over UDP, the base
+# firmware over the UDP CAN tunnel, depth frames over UDP) with no route:
+# the STAGE planner explores the corridor, the room and the loop passage on
+# its own (docs/local_exploration.md, docs/global_planning.md), the door
+# closes behind it while it is in the room, and on its way back it finds
+# the door blocked before it reaches it, removes the pathway, re-plans and
+# comes home by the loop; the run's report and pictures are written; the
+# packets it sent are recorded as a pcap and summarised by stage_pcap.
 # Outputs in BUILD_DIR/demo/: demo.log, capture_info.json, frames_veloview.txt,
-# sim_corridor_door/ (report.json, map_topdown.png, explored_volume.png,
-# route.yaml, planner_stats.json, stage_planner.log, planner_map.ckpt,
-# corridor_door.pcap, corridor_door_pcap_info.json).
+# sim_corridor_door_explore/ (report.json, map_topdown.png,
+# explored_volume.png, class_image.png, planner_stats.json,
+# stage_planner.log, planner_map.ckpt, corridor_door_explore.pcap,
+# corridor_door_explore_pcap_info.json).
 set -euo pipefail
 
 BUILD_DIR=${1:-build/release}
@@ -37,9 +39,10 @@ LOG="$OUT/demo.log"
 exec > >(tee "$LOG") 2>&1
 
 echo "== stage_planner demo ($("$BIN" --version)) =="
-echo "Not built yet: the STAGE exploration planner; the mission is a waypoint route."
 echo "Shown: the real VLP-16 capture decoded, config validation, the service lifecycle with the"
-echo "capture replayed into lidar_rx, and a hardware-in-the-loop run of the corridor_door scenario."
+echo "capture replayed into lidar_rx, and a hardware-in-the-loop exploration of corridor_door_explore"
+echo "by the STAGE planner: local exploration, global re-positioning, the closed door found and"
+echo "re-planned around, home (about 6 minutes of real time)."
 echo
 
 echo "== 0. the real VLP-16 capture (stage_pcap info / frames --convention veloview) =="
@@ -136,18 +139,18 @@ run=$?
 set -e
 echo
 
-echo "== 4. hardware in the loop: stage_sim --scenario config/sim/corridor_door.yaml --mode hil =="
-SIM_OUT="$OUT/sim_corridor_door"
+echo "== 4. hardware in the loop: stage_sim --scenario config/sim/corridor_door_explore.yaml --mode hil =="
+SIM_OUT="$OUT/sim_corridor_door_explore"
 rm -rf "$SIM_OUT"
 set +e
-"$BUILD_DIR/bin/stage_sim" --scenario "$ROOT/config/sim/corridor_door.yaml" --mode hil \
-  --report "$SIM_OUT" --pcap "$SIM_OUT/corridor_door.pcap" --planner "$BIN"
+"$BUILD_DIR/bin/stage_sim" --scenario "$ROOT/config/sim/corridor_door_explore.yaml" --mode hil \
+  --report "$SIM_OUT" --pcap "$SIM_OUT/corridor_door_explore.pcap" --planner "$BIN"
 sim=$?
 set -e
-echo "stage_sim exit code: $sim (0 = route completed, no collision)"
-if [ -f "$SIM_OUT/corridor_door.pcap" ]; then
+echo "stage_sim exit code: $sim (0 = the mission ended on its own, no collision)"
+if [ -f "$SIM_OUT/corridor_door_explore.pcap" ]; then
   echo "the packets stage_sim sent, recorded (stage_pcap info; replay them with stage_pcap replay):"
-  "$PCAP_TOOL" info "$SIM_OUT/corridor_door.pcap" | tee "$SIM_OUT/corridor_door_pcap_info.json"
+  "$PCAP_TOOL" info "$SIM_OUT/corridor_door_explore.pcap" | tee "$SIM_OUT/corridor_door_explore_pcap_info.json"
   echo
 fi
 if [ -f "$SIM_OUT/report.json" ]; then
@@ -165,6 +168,16 @@ for e in r['events']:
     react = e.get('reaction_s')
     react = f"{react:.2f} s" if isinstance(react, (int, float)) else "not seen"
     print(f"event: {e['name']} ({e['action']}) at {e['t_s']:.1f} s, map reaction {react}")
+x = r.get('explore', {})
+shown = ('repositioning', 'return_home', 'pathway_removed', 'replanned', 'home_reached', 'home_unreachable')
+for e in x.get('events', []):
+    if e['kind'] in shown:
+        extra = f", {e['edges_removed']} G_G edges removed" if e['edges_removed'] else ""
+        print(f"planner: {e['kind']} at {e['t_s']:.1f} s, robot at ({e['robot'][0]:.1f}, {e['robot'][1]:.1f}), "
+              f"{e['distance_m']:.2f} m{extra} {('(' + e['detail'] + ')') if e['detail'] else ''}")
+print(f"planner: {x.get('global_plans', 0)} global plans, {x.get('segments_blocked', 0)} blocked segments "
+      f"({x.get('alternatives_found', 0)} detours), {x.get('pathways_removed', 0)} pathways removed, "
+      f"G_G {x.get('global_nodes', 0)} nodes / {x.get('global_edges', 0)} edges")
 a = r.get('map_accuracy')
 if a:
     print(f"map accuracy: {100 * a['false_free_share']:.2f} % of the map's free voxels solid in the ground truth, "
@@ -179,10 +192,15 @@ if d:
           f"{t.get('cells_step', 0)} step, {t.get('cells_obstacle', 0)} obstacle cells")
     if not ok or d['received'] == 0:
         sys.exit(1)
+# The demo's job: explored and home again.
+if r.get('outcome') != 'complete' or r['collisions']:
+    print("demo: the exploration did not end at home (outcome above)")
+    sys.exit(1)
 PY
   then
     sim=1
   fi
+  echo "report directory: $SIM_OUT"
   echo "pictures: $SIM_OUT/map_topdown.png $SIM_OUT/explored_volume.png $SIM_OUT/class_image.png"
 fi
 echo

@@ -1,18 +1,25 @@
 # stage_sim scenario (docs/simulator.md "Scenarios"): corridor_door.yaml with
-# no route: the legged robot explores the 30 m corridor and the room on its
-# own (the explore mission, docs/local_exploration.md), until local
-# exploration is exhausted or the time limit; the door closes once it is in
-# the room and far from the doorway.
+# no route and a second way: the legged robot explores the 30 m corridor, the
+# room and the side corridor that loops back from the room to behind its
+# start, on its own (the explore mission: docs/local_exploration.md and
+# docs/global_planning.md). The door closes once the robot is in the room
+# and far from the doorway; on its way back through the door the robot finds
+# the segment blocked, removes the pathway from G_G, re-plans and comes home
+# by the loop. `make demo` runs this scenario in hil.
 #   stage_sim --scenario config/sim/corridor_door_explore.yaml --mode hil --report out/
 scenario:
   name: corridor_door_explore
   robot: legged
   planner_config: planner.yaml   # stage_planner's profile (relative to this file)
   seed: 1
-  time_limit_s: 180
+  time_limit_s: 400
 
+# The door is 1.8 m wide (a double door): the planner's collision sphere (map
+# robot_radius_m 0.55 m: Spot's half width and a margin) needs 1.1 m, and a
+# 0.2 m voxel map leaves it three voxel columns to pass in (the route scenario
+# drives through the 1 m door without the planner's checks).
 world:
-  generate: {type: corridor_door, seed: 1, resolution_m: 0.2}
+  generate: {type: corridor_door, seed: 1, resolution_m: 0.2, door_width_m: 1.8, loop_passage: true}
 
 # The world's sidecar start: (1.5, 0, 0) facing +x, the corridor's far end
 # is the door at x = 30 m, the room spans x 30.4..37.8 m, |y| <= 3.7 m; the

@@ -7,7 +7,7 @@ add_library(stage::app ALIAS stage_app)
 target_include_directories(stage_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(stage_app PUBLIC stage::core stage::velodyne stage::fw stage::map stage::control stage::explore
                       stage::depth stage::traversability
-                      PRIVATE stage::options nlohmann_json::nlohmann_json)
+                      PUBLIC nlohmann_json::nlohmann_json PRIVATE stage::options)
 
 stage_add_executable(stage_planner SOURCES main.cpp LIBS stage::app)
 # --version prints the CMake project version.

@@ -477,6 +477,16 @@ GeneratedWorld make_corridor_door(const GeneratorOptions& opt) {
     carver.box(Box{Eigen::Vector3d(cx - 0.5 * sx, cy - 0.5 * sy, 0.0), Eigen::Vector3d(cx + 0.5 * sx, cy + 0.5 * sy, h)},
                true);
   }
+  // The loop: a side corridor of the main one's width along its -y side
+  // behind a wall of 3 voxels (at least 0.6 m), from the room's west wall to a
+  // connector that joins the main corridor's west end behind the start.
+  const double side_hi = -hw - std::max(0.6, 3.0 * res);
+  const double side_lo = side_hi - opt.corridor_width_m;
+  const double connector_x = -snap(opt.corridor_width_m);
+  if (opt.loop_passage) {
+    carver.box(Box{Eigen::Vector3d(connector_x, side_lo, 0.0), Eigen::Vector3d(rx0 + res, side_hi, corridor_h)});
+    carver.box(Box{Eigen::Vector3d(connector_x, side_lo, 0.0), Eigen::Vector3d(0.0 + res, hw, corridor_h)});
+  }
   carver.emit_shell(opt.shell_m, out.world.tree().getClampingThresMaxLog());
   Layout& l = out.layout;
   l.nodes = {Eigen::Vector2d(0.0, 0.0), Eigen::Vector2d(length, 0.0),
@@ -496,6 +506,27 @@ GeneratedWorld make_corridor_door(const GeneratorOptions& opt) {
   d.narrow = true;
   l.passages.push_back(d);
   l.total_length_m = length + wall;
+  if (opt.loop_passage) {
+    const double side_y = 0.5 * (side_lo + side_hi);
+    const Eigen::Vector2d west(0.5 * connector_x, side_y);
+    const Eigen::Vector2d east(rx0, side_y);
+    l.nodes.push_back(west);
+    l.nodes.push_back(east);
+    l.node_degree = {2, 2, 2, 2, 2};
+    Passage side;
+    side.a = west;
+    side.b = east;
+    side.width_m = opt.corridor_width_m;
+    side.height_m = corridor_h;
+    l.passages.push_back(side);
+    Passage connector;
+    connector.a = west;
+    connector.b = l.nodes[0];
+    connector.width_m = opt.corridor_width_m;
+    connector.height_m = corridor_h;
+    l.passages.push_back(connector);
+    l.total_length_m += (east - west).norm() + (l.nodes[0] - west).norm();
+  }
   out.world.meta().regions.push_back(Region{"door", "door", door});
   out.world.meta().regions.push_back(Region{"room", "room", room});
   finish_meta(out.world, opt, l, Eigen::Vector2d(1.5, 0.0), 0.0, 0.0);
@@ -543,6 +574,7 @@ void read_config(core::config::Node& node, GeneratorOptions& out) {
   node.get("corridor_width_m", out.corridor_width_m, {1.0, 10.0});
   node.get("door_width_m", out.door_width_m, {0.6, 10.0});
   node.get("door_height_m", out.door_height_m, {1.0, 5.0});
+  node.get("loop_passage", out.loop_passage);
 }
 
 GeneratedWorld generate_world(const GeneratorOptions& options) {

@@ -317,6 +317,7 @@ std::time_t mtime_of(const std::string& path) {
 // The explore mission's state from stage_planner's log: its last
 // "mission: A -> B" line (docs/local_exploration.md, "In stage_planner").
 struct ExploreLogState {
+  std::string state = "running";  ///< the state after the last transition
   bool exhausted = false;
   std::size_t transitions = 0;
 };
@@ -326,9 +327,13 @@ ExploreLogState explore_state_from_log(const std::string& path) {
   std::string line;
   while (std::getline(f, line)) {
     const std::size_t m = line.find("mission: ");
-    if (m == std::string::npos || line.find(" -> ", m) == std::string::npos) continue;
+    const std::size_t arrow = m == std::string::npos ? m : line.find(" -> ", m);
+    if (arrow == std::string::npos) continue;
     ++s.transitions;
-    s.exhausted = line.find("-> local_exhausted", m) != std::string::npos;
+    const std::size_t from = arrow + 4;
+    const std::size_t to = line.find_first_of(" (", from);
+    s.state = line.substr(from, to == std::string::npos ? std::string::npos : to - from);
+    s.exhausted = s.state == "local_exhausted";
   }
   return s;
 }
@@ -439,6 +444,7 @@ RunResult run_hil(const Scenario& sc, const RunOptions& options, std::ostream& o
   core::Time next_log_check = t0;
   core::Time exhausted_since = t0;
   bool exhausted = false;
+  std::string log_state = "running";
   std::size_t iterations_seen = 0;
   core::Time now = t0;
   while (outcome == RunOutcome::kRunning) {
@@ -499,14 +505,19 @@ RunResult run_hil(const Scenario& sc, const RunOptions& options, std::ostream& o
         if (ls.exhausted && !exhausted) exhausted_since = now;
         exhausted = ls.exhausted;
         iterations_seen = ls.transitions;
+        log_state = ls.state;
       }
-      mission = exhausted ? "local_exhausted" : "running";
+      mission = log_state;
     }
     rec.progress(now, mission, sc.explore ? iterations_seen : reached, total);
     if (!run_plant.robot().collisions().empty()) {
       outcome = RunOutcome::kCollision;
     } else if (!sc.explore && reached == total) {
       outcome = RunOutcome::kComplete;
+    } else if (sc.explore && log_state == "complete") {
+      outcome = RunOutcome::kComplete;
+    } else if (sc.explore && log_state == "stopped") {
+      outcome = RunOutcome::kStopped;
     } else if (sc.explore && exhausted && now - exhausted_since >= core::from_seconds(10.0)) {
       outcome = RunOutcome::kExhausted;
     } else if (now >= end) {
@@ -563,6 +574,8 @@ RunResult run_hil(const Scenario& sc, const RunOptions& options, std::ostream& o
     r.mission_state = stats["mission_state"].get<std::string>();
   }
   r.extra["planner"] = stats;
+  // The explore mission's counters and events where lockstep puts them.
+  if (stats.contains("explore") && stats["explore"].value("present", false)) r.extra["explore"] = stats["explore"];
   r.extra["planner_exit_code"] = planner_exit;
   r.extra["lidar"] = {{"packets_sent", lidar.sent()},
                       {"send_failures", lidar.failed()},

@@ -11,6 +11,7 @@
 
 #include "modes.hpp"
 #include "plant.hpp"
+#include "stage/app/explore_report.hpp"
 #include "stage/app/link_io.hpp"
 #include "stage/app/planner_core.hpp"
 #include "stage/app/terrain.hpp"
@@ -320,6 +321,8 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
       outcome = RunOutcome::kComplete;
     } else if (state == explore::MissionState::kAborted) {
       outcome = RunOutcome::kAborted;
+    } else if (state == explore::MissionState::kStopped) {
+      outcome = RunOutcome::kStopped;
     } else if (exhausted && now - exhausted_since >= exhausted_hold) {
       outcome = RunOutcome::kExhausted;
     } else if (now >= end) {
@@ -397,8 +400,6 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
     layer = terrain_layer(g);
   }
   if (const explore::LocalExplorer* x = core.explorer()) {
-    const auto& c = x->counters();
-    const auto& l = x->latencies();
     const auto ms = [](const core::LatencyHistogram& h) {
       return nlohmann::json{{"p50", core::to_ms(h.percentile(50.0))},
                             {"p99", core::to_ms(h.percentile(99.0))},
@@ -431,33 +432,8 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
                                          {"edges_rejected_collision", v.connections.rejected_collision},
                                          {"edges_rejected_step", v.connections.rejected_step},
                                          {"edges_dropped_full", v.connections.dropped_full}};
-    r.extra["explore"] = {{"iterations", c.iterations},
-                          {"segments_issued", c.segments_issued},
-                          {"exhausted_iterations", c.exhausted_iterations},
-                          {"replans_segment_done", c.replans_done},
-                          {"replans_unsafe", c.replans_unsafe},
-                          {"replans_period", c.replans_period},
-                          {"refined_segment_ends", c.refined},
-                          {"nodes_dropped", c.nodes_dropped},
-                          {"edges_dropped", c.edges_dropped},
-                          {"gain_over_budget", c.gain_over_budget},
-                          {"visited", c.visited},
-                          {"global_nodes", x->global_graph().graph().node_count()},
-                          {"global_edges", x->global_graph().graph().edge_count()},
-                          {"global_collision_checks", c.global_collision_checks},
-                          {"global_nodes_dropped", c.global_nodes_dropped},
-                          {"global_edges_dropped", c.global_edges_dropped},
-                          {"sweep_integration_ms", ms(core.integration_latency())},
-                          {"step_latency_ms",
-                           {{"frontiers", ms(l.frontiers)},
-                            {"tune", ms(l.tune)},
-                            {"sample", ms(l.sample)},
-                            {"connect", ms(l.connect)},
-                            {"gain", ms(l.gain)},
-                            {"dijkstra", ms(l.dijkstra)},
-                            {"candidate", ms(l.candidate)},
-                            {"global", ms(l.global)},
-                            {"iteration", ms(l.iteration)}}}};
+    r.extra["explore"] = app::to_json(app::snapshot(*x, t0));
+    r.extra["explore"]["sweep_integration_ms"] = ms(core.integration_latency());
   }
   r.extra["steps"] = seq;
   world.flush();

@@ -143,7 +143,10 @@ int main(int argc, char** argv) {
     }
     if (!opt.report_dir.empty()) std::cout << ", report in " << opt.report_dir;
     std::cout << std::endl;
-    return r.outcome == RunOutcome::kComplete || r.outcome == RunOutcome::kExhausted ? 0 : 1;
+    return r.outcome == RunOutcome::kComplete || r.outcome == RunOutcome::kExhausted ||
+                   r.outcome == RunOutcome::kStopped
+               ? 0
+               : 1;
   } catch (const std::exception& e) {
     std::cerr << "stage_sim: " << e.what() << "\n";
     return 1;

@@ -23,6 +23,7 @@ std::string_view to_string(RunOutcome o) noexcept {
     case RunOutcome::kAborted: return "aborted";
     case RunOutcome::kError: return "error";
     case RunOutcome::kExhausted: return "local_exhausted";
+    case RunOutcome::kStopped: return "stopped";
   }
   return "error";
 }

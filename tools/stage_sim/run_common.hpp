@@ -25,10 +25,12 @@ class LocalExplorer;
 namespace stage::sim_tool {
 
 /// How a run ended (report.json "mission_state").
+/// kComplete: the route's goal reached, or an explore mission home again.
 /// kExhausted: an explore run whose local exploration stayed exhausted
-/// (no reachable frontier node with gain) for 10 s: done, as far as local
-/// exploration goes.
-enum class RunOutcome : std::uint8_t { kRunning, kComplete, kTimeout, kCollision, kAborted, kError, kExhausted };
+/// (no reachable frontier node with gain, re-positioning off or nothing to
+/// plan from) for 10 s. kStopped: the explore mission stopped on its own
+/// (home unreachable: report.json's explore.stop_reason).
+enum class RunOutcome : std::uint8_t { kRunning, kComplete, kTimeout, kCollision, kAborted, kError, kExhausted, kStopped };
 std::string_view to_string(RunOutcome o) noexcept;
 
 struct RunOptions {

@@ -188,14 +188,38 @@ void PlannerComponent::follow_controller() {
 
 void PlannerComponent::log_explore(core::Time now) {
   const explore::LocalExplorer* x = core_->explorer();
+  if (logged_state_ == explore::MissionState::kIdle && x->state() != explore::MissionState::kIdle) {
+    mission_start_ = now;
+  }
+  // The global planner's decisions (docs/global_planning.md, "Events"), one
+  // line each, from this (non-RT) thread.
+  const std::uint64_t first = x->event_count() > explore::LocalExplorer::kMaxEvents
+                                  ? std::max(logged_events_, x->event_count() - explore::LocalExplorer::kMaxEvents)
+                                  : logged_events_;
+  for (std::uint64_t seq = first; seq < x->event_count(); ++seq) {
+    const explore::GlobalEvent& e = x->event(seq);
+    std::string line = std::string("global: ") + explore::to_string(e.kind) + " at " + fixed(e.at.x(), 2) + " " +
+                       fixed(e.at.y(), 2) + " " + fixed(e.at.z(), 2) + ", robot at " + fixed(e.robot.x(), 2) + " " +
+                       fixed(e.robot.y(), 2) + " " + fixed(e.robot.z(), 2) + ", " + fixed(e.distance_m, 2) + " m";
+    if (e.edges_removed > 0) line += ", " + std::to_string(e.edges_removed) + " G_G edges removed";
+    if (e.detail != nullptr && e.detail[0] != '\0') line += " (" + std::string(e.detail) + ")";
+    line += ", t=" + fixed(core::to_seconds(e.time - mission_start_)) + " s";
+    if (e.kind == explore::GlobalEventKind::kHomeUnreachable) {
+      log_.warn(line);
+    } else {
+      log_.info(line);
+    }
+  }
+  logged_events_ = x->event_count();
   const explore::MissionState state = x->state();
   if (state == logged_state_) return;
   // A state change (running, local exhausted): a few per mission, logged
   // from this (non-RT) thread.
-  if (logged_state_ == explore::MissionState::kIdle) mission_start_ = now;
   const auto& v = x->last_iteration();
+  const std::string reason =
+      state == explore::MissionState::kStopped ? std::string(explore::to_string(x->stop_reason())) + ", " : "";
   const std::string line = "mission: " + std::string(explore::to_string(logged_state_)) + " -> " +
-                           std::string(explore::to_string(state)) + " (iteration " +
+                           std::string(explore::to_string(state)) + " (" + reason + "iteration " +
                            std::to_string(x->counters().iterations) + ": " + std::to_string(v.nodes) +
                            " nodes, " + std::to_string(v.edges) + " edges, " + std::to_string(v.frontier_nodes) +
                            " frontier nodes, " + fixed(core::to_seconds(now - mission_start_)) + " s)";
@@ -208,6 +232,10 @@ void PlannerComponent::run_mission(core::Time now) {
   follow_controller();
   fw::RobotState s{};
   (void)link_->state_box().read(s);
+  fw::LinkStatus link{};
+  // The base's battery for the return-home reserve (a charge is known once
+  // a BASE_BATTERY frame came: the voltage is never 0 then).
+  if (link_->link_box().read(link) && link.battery.voltage_v > 0.0) core_->set_battery_pct(link.battery.charge_pct);
   if (core_->plan(now, s, have_feedback_ ? &feedback_ : nullptr, terrain(), segment_) && controller_ != nullptr) {
     controller_->segment_box().write_from_rt(segment_);
   }
@@ -297,14 +325,8 @@ PlannerComponent::RunStats PlannerComponent::run_stats() const {
     r.has_mission = true;
     r.mission_state = core_->explorer()->state();
     r.segments_issued = core_->explorer()->counters().segments_issued;
-    r.explore = core_->explorer()->counters();
+    r.explore = snapshot(*core_->explorer(), mission_start_);
     r.has_explore = true;
-    const auto& l = core_->explorer()->latencies();
-    r.step_latency = {l.frontiers.summary(), l.tune.summary(),     l.sample.summary(),
-                      l.connect.summary(),   l.gain.summary(),     l.dijkstra.summary(),
-                      l.candidate.summary(), l.global.summary(),   l.iteration.summary()};
-    r.global_nodes = core_->explorer()->global_graph().graph().node_count();
-    r.global_edges = core_->explorer()->global_graph().graph().edge_count();
   } else if (mission_) {
     r.has_mission = true;
     r.mission_state = mission_->state();

@@ -47,33 +47,9 @@ std::string to_json(const RunStatsReport& r) {
   j["segments_issued"] = p.segments_issued;
   j["segments_written"] = p.counters.segments_written;
   j["mission_no_state"] = p.counters.mission_no_state;
-  {
-    static constexpr const char* kSteps[9] = {"frontiers", "tune", "sample", "connect", "gain",
-                                              "dijkstra", "candidate", "global", "iteration"};
-    nlohmann::ordered_json steps;
-    for (std::size_t i = 0; i < 9; ++i) steps[kSteps[i]] = latency_ms(p.step_latency[i]);
-    const explore::ExploreCounters& e = p.explore;
-    j["explore"] = {{"present", p.has_explore},
-                    {"iterations", e.iterations},
-                    {"segments_issued", e.segments_issued},
-                    {"exhausted_iterations", e.exhausted_iterations},
-                    {"replans_segment_done", e.replans_done},
-                    {"replans_unsafe", e.replans_unsafe},
-                    {"replans_period", e.replans_period},
-                    {"refined_segment_ends", e.refined},
-                    {"no_traversable_end", e.no_traversable_end},
-                    {"frontiers_dropped", e.frontiers_dropped},
-                    {"nodes_dropped", e.nodes_dropped},
-                    {"edges_dropped", e.edges_dropped},
-                    {"gain_over_budget", e.gain_over_budget},
-                    {"visited", e.visited},
-                    {"global_nodes", p.global_nodes},
-                    {"global_edges", p.global_edges},
-                    {"global_collision_checks", e.global_collision_checks},
-                    {"global_nodes_dropped", e.global_nodes_dropped},
-                    {"global_edges_dropped", e.global_edges_dropped},
-                    {"step_latency_ms", steps}};
-  }
+  // The explore mission: the same JSON as stage_sim's lockstep report.
+  j["explore"] = to_json(p.explore);
+  j["explore"]["present"] = p.has_explore;
   j["map_nodes"] = p.map_nodes;
   j["frontiers"] = p.frontiers;
   const ControllerComponent::RunStats& c = r.controller;

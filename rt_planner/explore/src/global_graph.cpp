@@ -33,8 +33,9 @@ double cell_size_m(const GlobalGraphOptions& o) noexcept {
   return o.merge_distance_m > 0.0 ? 2.0 * o.merge_distance_m : o.connect_radius_m;
 }
 
-// Does the segment a-b meet the closed box [lo, hi]? Slab test on the
-// segment's parameter t in [0, 1].
+}  // namespace
+
+// Slab test on the segment's parameter t in [0, 1].
 bool segment_meets_box(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& lo,
                        const Eigen::Vector3d& hi) noexcept {
   double t0 = 0.0;
@@ -55,7 +56,6 @@ bool segment_meets_box(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const
   return true;
 }
 
-}  // namespace
 
 void validate(const GlobalGraphOptions& o) {
   check(o, [](const std::string& key, const std::string& message) {
@@ -199,27 +199,16 @@ void GlobalGraph::remember(const PlanningSpace& space) noexcept {
 }
 
 std::size_t GlobalGraph::remove_edges_in_box(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) noexcept {
-  if (!lo.allFinite() || !hi.allFinite() || (lo.array() > hi.array()).any()) return 0;
-  std::size_t removed = 0;
-  const auto visit = [&](graph::NodeId a) {
-    const Eigen::Vector3d& pa = graph_.position(a);
-    // Each edge from its lower id; a removal moves the row's last entry into its slot.
-    for (std::size_t i = 0; i < graph_.neighbours(a).size();) {
-      const graph::NodeId b = graph_.neighbours(a)[i].to;
-      if (b > a && segment_meets_box(pa, graph_.position(b), lo, hi) && graph_.remove_edge(a, b)) {
-        ++removed;
-      } else {
-        ++i;
-      }
-    }
-  };
-  const Eigen::Vector3d margin = Eigen::Vector3d::Constant(max_edge_length_m_);
-  if (hash_.cells_in(lo - margin, hi + margin) > static_cast<double>(graph_.node_count())) {
-    for (graph::NodeId n = 0; n < graph_.node_count(); ++n) visit(n);
-  } else {
-    hash_.for_each_in_cells(lo - margin, hi + margin, visit);
-  }
-  return removed;
+  std::size_t written = 0;
+  return remove_edges_in_box(lo, hi, {}, written);
+}
+
+std::size_t GlobalGraph::remove_edges_in_box(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi,
+                                             std::span<std::pair<Eigen::Vector3d, Eigen::Vector3d>> out,
+                                             std::size_t& written) noexcept {
+  // Every edge met fails.
+  return remove_failing_edges_in_box(
+      lo, hi, [](const Eigen::Vector3d&, const Eigen::Vector3d&) { return false; }, out, written);
 }
 
 void GlobalGraph::clear() noexcept {

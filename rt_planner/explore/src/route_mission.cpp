@@ -29,8 +29,21 @@ std::string_view to_string(MissionState state) noexcept {
     case MissionState::kComplete: return "complete";
     case MissionState::kAborted: return "aborted";
     case MissionState::kLocalExhausted: return "local_exhausted";
+    case MissionState::kExploring: return "exploring";
+    case MissionState::kRepositioning: return "repositioning";
+    case MissionState::kReplanning: return "replanning";
+    case MissionState::kReturningHome: return "returning_home";
+    case MissionState::kStopped: return "stopped";
   }
   return "idle";
+}
+
+std::string_view to_string(StopReason reason) noexcept {
+  switch (reason) {
+    case StopReason::kNone: return "none";
+    case StopReason::kHomeUnreachable: return "home_unreachable";
+  }
+  return "none";
 }
 
 void read_config(Node& node, RouteMissionOptions& out) {
@@ -258,7 +271,12 @@ bool RouteMission::update(core::Time now, const Eigen::Vector3d& robot_position_
     }
     case MissionState::kComplete:
     case MissionState::kAborted:
-    case MissionState::kLocalExhausted:  // not a state of the route mission
+    case MissionState::kLocalExhausted:  // not states of the route mission
+    case MissionState::kExploring:
+    case MissionState::kRepositioning:
+    case MissionState::kReplanning:
+    case MissionState::kReturningHome:
+    case MissionState::kStopped:
       break;
   }
   if (state_ == MissionState::kAborted && hold_pending_) {

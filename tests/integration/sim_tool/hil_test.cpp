@@ -118,8 +118,10 @@ TEST(Hil, ExploreMissionThroughTheRealStagePlannerProcess) {
   std::ostringstream out;
   const RunResult r = run_hil(sc, o, out);
   SCOPED_TRACE(out.str());
-  // Still exploring at the time limit, or done with what it can reach.
-  EXPECT_TRUE(r.outcome == RunOutcome::kTimeout || r.outcome == RunOutcome::kExhausted) << to_string(r.outcome);
+  // Still exploring at the time limit, or home again, or stopped.
+  EXPECT_TRUE(r.outcome == RunOutcome::kTimeout || r.outcome == RunOutcome::kExhausted ||
+              r.outcome == RunOutcome::kComplete || r.outcome == RunOutcome::kStopped)
+      << to_string(r.outcome);
   EXPECT_TRUE(r.report.collisions.empty());
   EXPECT_GT(r.report.distance_m, 3.0);
   EXPECT_GT(r.report.explored_volume_m3, 20.0);
@@ -130,6 +132,10 @@ TEST(Hil, ExploreMissionThroughTheRealStagePlannerProcess) {
   EXPECT_GT(planner["explore"]["iterations"].get<std::uint64_t>(), 5U);
   EXPECT_GT(planner["explore"]["segments_issued"].get<std::uint64_t>(), 3U);
   EXPECT_NE(planner["mission_state"].get<std::string>(), "none");
+  // The global planner's events and counters, where lockstep has them too.
+  EXPECT_TRUE(planner["explore"]["events"].is_array());
+  EXPECT_TRUE(planner["explore"].contains("global_plans"));
+  EXPECT_EQ(r.report.extra["explore"], planner["explore"]);
   // report.json: the run's outcome and, beside it, the planner's own state.
   EXPECT_EQ(r.report.outcome, std::string(to_string(r.outcome)));
   EXPECT_EQ(r.report.mission_state, planner["mission_state"].get<std::string>());

@@ -16,4 +16,8 @@ if(TARGET stage::map AND TARGET stage::graph)
   stage_add_test(explore_global_graph_test SOURCES global_graph_test.cpp
                  LIBS stage::explore stage::alloc_guard LABELS unit)
   target_include_directories(explore_global_graph_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../../perf/explore)
+  # Re-positioning and re-planning (docs/global_planning.md).
+  stage_add_test(explore_global_steps_test SOURCES global_steps_test.cpp
+                 LIBS stage::explore stage::alloc_guard LABELS unit)
+  target_include_directories(explore_global_steps_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../../perf/map)
 endif()

@@ -17,7 +17,7 @@
 #include "stage/explore/local_explorer.hpp"
 #include "stage/explore/local_steps.hpp"
 #include "stage/explore/sub_graph.hpp"
-#include "synthetic_scans.hpp"
+#include "test_worlds.hpp"
 
 namespace stage::explore {
 namespace {
@@ -26,60 +26,12 @@ using map::testing::pose_at;
 using map::testing::RayCaster;
 using map::testing::SensorModel;
 
-// A room x in [-4, 8], y in [-3, 3], ceiling z = 4, over a floor z = floor(x);
-// optionally a full wall at x = wall_x. Ray-marched (test-only).
-RayCaster room(std::function<double(double)> floor, double wall_x = std::numeric_limits<double>::quiet_NaN()) {
-  return [floor, wall_x](const Eigen::Vector3d& o, const Eigen::Vector3d& d) {
-    for (double t = 0.02; t < 20.0; t += 0.02) {
-      const Eigen::Vector3d p = o + t * d;
-      if (p.z() <= floor(p.x()) || p.z() >= 4.0 || std::abs(p.y()) >= 3.0 || p.x() <= -4.0 || p.x() >= 8.0) return t;
-      if (!std::isnan(wall_x) && std::abs(p.x() - wall_x) < 0.1) return t;
-    }
-    return std::numeric_limits<double>::infinity();
-  };
-}
-
-double flat(double) { return 0.0; }
-// Flat to x = 1, then a 20 deg ramp up to x = 5, flat again.
-double ramp(double x) { return std::clamp(x - 1.0, 0.0, 4.0) * std::tan(20.0 * std::numbers::pi / 180.0); }
-// A 0.6 m ledge at x = 2.
-double ledge(double x) { return x >= 2.0 ? 0.6 : 0.0; }
-
-map::MapConfig test_map_config() {
-  map::MapConfig c;
-  c.resolution_m = 0.2;
-  c.max_hit_range_m = 20.0;
-  c.max_free_range_m = 20.0;
-  c.min_range_m = 0.1;
-  c.window_x_m = 16.0;
-  c.window_y_m = 16.0;
-  c.window_z_m = 8.0;
-  c.recenter_distance_m = 8.0;
-  c.max_frontiers = 1u << 16;
-  c.max_outside_keys = 1u << 16;
-  c.robot_radius_m = 0.3;
-  return c;
-}
-
-// Sweeps from sensors 1 m above the floor at the given x positions (y = 0
-// and +-1.5), azimuths in [az_begin, az_end).
-void scan(map::WorldModel& map, const RayCaster& world, const std::function<double(double)>& floor,
-          std::initializer_list<double> xs, double az_begin = -std::numbers::pi, double az_end = std::numbers::pi) {
-  SensorModel m;
-  m.rings = 40;
-  m.min_elevation_deg = -75.0;
-  m.max_elevation_deg = 60.0;
-  m.azimuths = 240;
-  for (const double x : xs) {
-    for (const double y : {-1.5, 0.0, 1.5}) {
-      const Eigen::Isometry3d T = pose_at(x, y, floor(x) + 1.0);
-      const auto points = map::testing::make_scan(world, [&](double) { return T; }, m, az_begin, az_end);
-      const map::ScanView view{points, core::time_from_ns(0), core::time_from_ns(100'000'000)};
-      ASSERT_TRUE(map.integrate(view, T).ok);
-    }
-  }
-  map.flush();
-}
+using testing::flat;
+using testing::ledge;
+using testing::ramp;
+using testing::room;
+using testing::scan;
+using testing::test_map_config;
 
 PlanningSpace box(const Eigen::Vector3d& origin, double back, double front) {
   PlanningSpace s;
@@ -353,7 +305,7 @@ TEST(LocalExplorer, AReachedCandidateIsNotChosenAgain) {
   core::Time now = core::time_from_ns(1'000'000'000);
   const RobotPose start{{-1.0, 0.0, 1.0}, 0.0};
   ASSERT_TRUE(x.update(now, start, none, world.last_rays(), world, nullptr, seg));
-  ASSERT_EQ(x.state(), MissionState::kRunning);
+  ASSERT_EQ(x.state(), MissionState::kExploring);
   ASSERT_FALSE(x.chosen_path().empty());
   const Eigen::Vector3d first = x.chosen_path().back();
   EXPECT_EQ(x.counters().visited, 0u);
@@ -365,7 +317,7 @@ TEST(LocalExplorer, AReachedCandidateIsNotChosenAgain) {
   now += o.replan_period;
   ASSERT_TRUE(x.update(now, RobotPose{first, 0.0}, none, world.last_rays(), world, nullptr, seg));
   EXPECT_GT(x.last_iteration().visited_frontier_nodes, 0u);
-  if (x.state() == MissionState::kRunning) {
+  if (x.state() == MissionState::kExploring) {
     ASSERT_FALSE(x.chosen_path().empty());
     EXPECT_GT((x.chosen_path().back() - first).norm(), o.visited_radius_m);
   }

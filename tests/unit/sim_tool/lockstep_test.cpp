@@ -155,13 +155,27 @@ RunResult run_explore(const char* robot, std::uint64_t seed) {
   return run_lockstep(sc, o, sink);
 }
 
+// The explore mission's states (docs/global_planning.md, "Mission states").
+bool explore_state(const std::string& s) {
+  for (const char* k : {"exploring", "repositioning", "replanning", "returning_home", "complete", "stopped",
+                        "local_exhausted"}) {
+    if (s == k) return true;
+  }
+  return false;
+}
+
 void expect_explored(const RunResult& r) {
-  EXPECT_TRUE(r.outcome == RunOutcome::kTimeout || r.outcome == RunOutcome::kExhausted) << to_string(r.outcome);
+  EXPECT_TRUE(r.outcome == RunOutcome::kTimeout || r.outcome == RunOutcome::kExhausted ||
+              r.outcome == RunOutcome::kComplete || r.outcome == RunOutcome::kStopped)
+      << to_string(r.outcome);
   EXPECT_TRUE(r.report.collisions.empty());
   EXPECT_GT(r.report.distance_m, 5.0);  // it left its start on its own
   // report.json: the outcome, and beside it the planner's own state.
   EXPECT_EQ(r.report.outcome, std::string(to_string(r.outcome)));
-  EXPECT_EQ(r.report.mission_state, r.outcome == RunOutcome::kExhausted ? "local_exhausted" : "running");
+  EXPECT_TRUE(explore_state(r.report.mission_state)) << r.report.mission_state;
+  if (r.outcome == RunOutcome::kComplete || r.outcome == RunOutcome::kStopped) {
+    EXPECT_EQ(r.report.mission_state, std::string(to_string(r.outcome)));
+  }
   const auto& x = r.report.extra["explore"];
   EXPECT_GT(x["iterations"].get<std::uint64_t>(), 10U);
   EXPECT_GT(x["segments_issued"].get<std::uint64_t>(), 5U);
@@ -181,6 +195,63 @@ TEST(LockstepExplore, TheSameSeedGivesTheSameRun) {
   EXPECT_EQ(a.report.explored_volume_m3, b.report.explored_volume_m3);
   EXPECT_EQ(a.report.extra["explore"]["iterations"], b.report.extra["explore"]["iterations"]);
   EXPECT_EQ(a.report.extra["explore"]["segments_issued"], b.report.extra["explore"]["segments_issued"]);
+}
+
+// Uncertainty-aware re-planning (docs/global_planning.md): a 12 m
+// corridor_door with the loop passage; the door closes while the robot is in
+// the room and out of sight of it. On its way back through the door the
+// robot finds the segment blocked at least 1 m before the door, no detour,
+// removes the pathway's edges from G_G, re-plans, explores on by the loop
+// and comes home; nothing is hit.
+TEST(LockstepGlobal, TheClosedDoorIsFoundBeforeItAndTheRobotComesHomeByTheLoop) {
+  const auto dir = std::filesystem::temp_directory_path() / "stage_sim_lockstep_test";
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "door_loop.yaml").string();
+  std::ofstream(path) << "scenario:\n"
+                         "  name: door_loop\n"
+                         "  robot: legged\n"
+                         "  planner_config: " << kSimDir << "/planner.yaml\n"
+                         "  time_limit_s: 400\n"
+                         "world:\n"
+                         "  generate: {type: corridor_door, seed: 2, resolution_m: 0.2, length_m: 12, door_width_m: 1.8,"
+                         " loop_passage: true}\n"
+                         "lidar: {rpm: 600, range_noise_sigma_m: 0.01, dropout_probability: 0.01}\n"
+                         "robot_model: {radius_m: 0.3, body_height_m: 0.6, step_height_m: 0.25}\n"
+                         "base: {initial_mode: autonomous}\n"
+                         "scene:\n"
+                         "  events:\n"
+                         "    - {name: door_closes, action: close_region, region: door, when_hidden: true,\n"
+                         "       after_robot_in_min_m: [13.0, -3.7, -1.0], after_robot_in_max_m: [21.0, 3.7, 3.0],\n"
+                         "       hidden_distance_m: 4.0}\n";
+  const Scenario sc = load_scenario(path);
+  RunOptions o;
+  o.seed = 1;
+  o.time_limit = sc.time_limit;
+  o.quiet = true;
+  std::ostringstream sink;
+  const RunResult r = run_lockstep(sc, o, sink);
+  EXPECT_TRUE(r.report.collisions.empty());
+  ASSERT_EQ(r.report.events.size(), 1U);  // the door closed
+  const double closed_at = r.report.events[0].t_s;
+  const auto& x = r.report.extra["explore"];
+  // The door's slab is at x = 12 .. 12.4 m.
+  bool removed_at_door = false;
+  for (const auto& e : x["events"]) {
+    if (e["kind"] != "pathway_removed" || e["t_s"].get<double>() < closed_at) continue;
+    const double bx = e["at"][0].get<double>();
+    if (bx > 11.0 && bx < 13.4) {
+      removed_at_door = true;
+      EXPECT_GE(e["distance_m"].get<double>(), 1.0) << e.dump();
+      EXPECT_GT(e["edges_removed"].get<int>(), 0);
+    }
+  }
+  EXPECT_TRUE(removed_at_door) << x["events"].dump();
+  EXPECT_GT(x["pathways_removed"].get<int>(), 0);
+  EXPECT_GT(x["global_plans"].get<int>(), 1);
+  // Explored and home again by the loop.
+  EXPECT_EQ(r.outcome, RunOutcome::kComplete) << to_string(r.outcome);
+  EXPECT_EQ(r.report.mission_state, "complete");
+  EXPECT_GT(r.report.coverage, 0.9);
 }
 
 }  // namespace

@@ -49,6 +49,10 @@ struct GeneratorOptions {
   double corridor_width_m = 2.0;
   double door_width_m = 1.0;
   double door_height_m = 2.0;
+  /// corridor_door: a second way between the room and the corridor's start
+  /// (a side corridor beside the main one, joined to it behind the start),
+  /// so that a closed door leaves the robot a way home.
+  bool loop_passage = false;
 };
 
 /// Reads the options (keys as the field names; `type` as a string).

@@ -59,6 +59,7 @@
 #include "stage/core/config.hpp"
 #include "stage/core/latency_histogram.hpp"
 #include "stage/core/rt_thread.hpp"
+#include "stage/app/explore_report.hpp"
 #include "stage/explore/route.hpp"
 #include "stage/explore/route_mission.hpp"
 #include "stage/fw/base_link.hpp"
@@ -125,12 +126,10 @@ class PlannerComponent final : public Component {
     std::uint64_t segments_issued = 0;
     std::uint64_t map_nodes = 0;
     std::uint64_t frontiers = 0;
-    /// The explore mission (has_explore): its counters and per-step latency
-    /// (frontiers, tune, sample, connect, gain, dijkstra, candidate, global, iteration).
+    /// The explore mission (has_explore): counters, per-step latency, G_G at
+    /// stop and the global planner's events.
     bool has_explore = false;
-    explore::ExploreCounters explore{};
-    std::array<core::LatencyHistogram::Summary, 9> step_latency{};
-    std::uint32_t global_nodes = 0, global_edges = 0;  ///< G_G at stop
+    ExploreSnapshot explore{};
   };
   RunStats run_stats() const;
 
@@ -176,6 +175,7 @@ class PlannerComponent final : public Component {
   explore::RobotBody body_{};
   void log_explore(core::Time now);
   explore::MissionState logged_state_ = explore::MissionState::kIdle;
+  std::uint64_t logged_events_ = 0;
   std::size_t logged_reached_ = 0;
   core::Time mission_start_{};
   control::PathSegment segment_{};

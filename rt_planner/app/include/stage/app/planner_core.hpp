@@ -84,6 +84,12 @@ class PlannerCore {
   bool plan(core::Time now, const fw::RobotState& state, const ControllerFeedback* feedback,
             const traversability::TraversabilityGrid* terrain, control::PathSegment& segment) noexcept;
 
+  /// The base's battery charge [%] for the explore mission's return-home
+  /// reserve (NaN: unknown). No-op without an explore mission.
+  void set_battery_pct(double pct) noexcept {
+    if (explorer_) explorer_->set_battery_pct(pct);
+  }
+
   map::WorldModel& world() noexcept { return *world_; }
   const map::WorldModel& world() const noexcept { return *world_; }
   /// The route mission; null without one.

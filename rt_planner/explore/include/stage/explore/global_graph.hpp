@@ -63,6 +63,7 @@
 
 #include <cstdint>
 #include <span>
+#include <utility>
 #include <vector>
 
 #include "stage/core/config.hpp"
@@ -86,6 +87,10 @@ struct GlobalGraphOptions {
   /// FormConnections on the overlap: candidates per overlap node.
   std::uint32_t max_overlap_neighbours = 8;
 };
+
+/// Does the segment a-b meet the closed axis-aligned box [lo, hi]?
+bool segment_meets_box(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& lo,
+                       const Eigen::Vector3d& hi) noexcept;
 
 /// Throws std::invalid_argument naming the key when `o` is out of range.
 void validate(const GlobalGraphOptions& o);
@@ -135,6 +140,24 @@ class GlobalGraph {
   /// segment-box test); a box larger in cells than G_G has nodes walks the
   /// nodes instead.
   std::size_t remove_edges_in_box(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) noexcept;
+  /// The same, and each removed edge's two end positions into `removed`
+  /// (the first removed.size(); the pictures draw them); `written` gets how
+  /// many were written.
+  std::size_t remove_edges_in_box(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi,
+                                  std::span<std::pair<Eigen::Vector3d, Eigen::Vector3d>> removed,
+                                  std::size_t& written) noexcept;
+  /// UpdateGraph after a blockage: every edge whose segment meets the box
+  /// [lo, hi] and for which edge_ok(a, b) is false now is removed (its end
+  /// positions into `removed`, `written` of them); the number removed. The
+  /// same walk as remove_edges_in_box, with a check per edge met.
+  template <class EdgeOk>
+  std::size_t remove_failing_edges_in_box(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, EdgeOk&& edge_ok,
+                                          std::span<std::pair<Eigen::Vector3d, Eigen::Vector3d>> removed,
+                                          std::size_t& written) noexcept;
+  /// Calls fn(id) for every global node within radius_m of p (each once).
+  /// Cost as nearest().
+  template <class Fn>
+  void for_each_node_within(const Eigen::Vector3d& p, double radius_m, Fn&& fn) const noexcept;
   /// Empties G_G and forgets the previous sub-graph; keeps the storage and
   /// the graph's counters. O(nodes in use + hash slots).
   void clear() noexcept;
@@ -192,6 +215,51 @@ class GlobalGraph {
   bool has_previous_ = false;
   std::vector<Candidate> candidates_;
 };
+
+template <class Fn>
+void GlobalGraph::for_each_node_within(const Eigen::Vector3d& p, double radius_m, Fn&& fn) const noexcept {
+  if (!p.allFinite() || !(radius_m >= 0.0) || graph_.node_count() == 0) return;
+  const double r2 = radius_m * radius_m;
+  const auto visit = [&](graph::NodeId n) {
+    if ((graph_.position(n) - p).squaredNorm() <= r2) fn(n);
+  };
+  const Eigen::Vector3d r = Eigen::Vector3d::Constant(radius_m);
+  if (hash_.cells_in(p - r, p + r) > static_cast<double>(graph_.node_count())) {
+    for (graph::NodeId n = 0; n < graph_.node_count(); ++n) visit(n);
+  } else {
+    hash_.for_each_in_cells(p - r, p + r, visit);
+  }
+}
+
+template <class EdgeOk>
+std::size_t GlobalGraph::remove_failing_edges_in_box(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi,
+                                                     EdgeOk&& edge_ok,
+                                                     std::span<std::pair<Eigen::Vector3d, Eigen::Vector3d>> out,
+                                                     std::size_t& written) noexcept {
+  written = 0;
+  if (!lo.allFinite() || !hi.allFinite() || (lo.array() > hi.array()).any()) return 0;
+  std::size_t removed = 0;
+  const auto visit = [&](graph::NodeId a) {
+    const Eigen::Vector3d pa = graph_.position(a);
+    for (std::size_t i = 0; i < graph_.neighbours(a).size();) {
+      const graph::NodeId b = graph_.neighbours(a)[i].to;
+      const Eigen::Vector3d pb = graph_.position(b);
+      if (b > a && segment_meets_box(pa, pb, lo, hi) && !edge_ok(pa, pb) && graph_.remove_edge(a, b)) {
+        ++removed;
+        if (written < out.size()) out[written++] = {pa, pb};
+      } else {
+        ++i;
+      }
+    }
+  };
+  const Eigen::Vector3d margin = Eigen::Vector3d::Constant(max_edge_length_m_);
+  if (hash_.cells_in(lo - margin, hi + margin) > static_cast<double>(graph_.node_count())) {
+    for (graph::NodeId n = 0; n < graph_.node_count(); ++n) visit(n);
+  } else {
+    hash_.for_each_in_cells(lo - margin, hi + margin, visit);
+  }
+  return removed;
+}
 
 template <class EdgeFree>
 GlobalUpdate GlobalGraph::insert_sub_graph(const graph::Graph& sub, const PlanningSpace& space,

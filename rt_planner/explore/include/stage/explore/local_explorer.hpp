@@ -26,11 +26,27 @@
 // re-stamped every `restamp_period` so that the controller's supervisor
 // keeps it.
 //
-// Exhaustion: when an iteration finds no reachable frontier node with gain,
-// the state is kLocalExhausted and the robot holds (a one-waypoint segment
-// where it stands); a later iteration that finds one goes back to running.
-// The global re-positioning planner takes over from there (DESIGN.md
-// section 2, planned).
+// Exhaustion and the global planner (Algorithm 2, docs/global_planning.md):
+// when an iteration finds no reachable frontier node with gain, local
+// exploration is exhausted and RunGlobalRepositioningPlanner takes over:
+//   DijkstraPathsToFrontierNodes on G_G from the robot's global node,
+//   EvaluateGlobalPathways (equation 3) over the global frontier
+//   candidates (every iteration's frontier nodes with gain, registered on
+//   G_G; a candidate that turns out seen, visited or unreachable is
+//   retired), and the best pathway is executed segment by segment
+//   (repositioning); with no candidate left, or when the time budget or the
+//   battery says so, PlanReturnToHome (returning_home). Every segment of a
+//   pathway goes through EvaluateSegmentTraversability in the current map;
+//   a blocked one gets OrientedSamplingSpace + SampleNodes +
+//   FindAlternativeSegment, and without an alternative RemovePathWay /
+//   UpdateGraph (every G_G edge through the blocked zone) and RePlan
+//   (replanning). Local exploration resumes at a pathway's end, or on the way
+//   when an iteration finds a frontier node with gain. Home within
+//   home_tolerance_m ends the mission (complete); no route home stops it
+//   (stopped, home_unreachable). Each decision is a GlobalEvent.
+// With repositioning.enabled false, an exhausted iteration holds the robot
+// where it stands (local_exhausted) until a later iteration finds a
+// frontier node with gain.
 //
 // Real-time properties: the constructor allocates everything (graph, paths,
 // frontier buffer, kd-tree store, refiner); update() allocates only inside
@@ -41,6 +57,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <random>
 #include <span>
 #include <vector>
@@ -49,6 +66,7 @@
 #include "stage/core/latency_histogram.hpp"
 #include "stage/core/time.hpp"
 #include "stage/explore/global_graph.hpp"
+#include "stage/explore/global_steps.hpp"
 #include "stage/explore/local_options.hpp"
 #include "stage/explore/local_steps.hpp"
 #include "stage/explore/planning_space.hpp"
@@ -100,13 +118,16 @@ struct ExploreMissionOptions {
   /// UpdateGlobalGraph (`planner.explore.global`; docs/local_exploration.md,
   /// "Global graph"): every iteration's sub-graph is stitched into G_G.
   GlobalGraphOptions global{};
+  /// RunGlobalRepositioningPlanner, re-planning and return home
+  /// (`planner.explore.repositioning`; docs/global_planning.md).
+  RepositioningOptions repositioning{};
   /// The traversability grid's side in cells (the refiner's buffers); set by
   /// the app from the `traversability:` section, not read from the file.
   std::uint32_t terrain_cells_per_side = 120;
 };
 
 /// Keys: replan_remaining_m, replan_period_ms, restamp_period_ms, max_nodes,
-/// max_edges_per_node, refine_radius_m, visited_radius_m, max_visited, global, and the steps' sections
+/// max_edges_per_node, refine_radius_m, visited_radius_m, max_visited, global, repositioning, and the steps' sections
 /// (planning_space, sampling, connections, legged, frontier_nodes, reward,
 /// segment: docs/local_exploration.md).
 void read_config(core::config::Node& node, ExploreMissionOptions& out);
@@ -125,6 +146,8 @@ struct StepLatencies {
   core::LatencyHistogram dijkstra;    ///< DijkstraPathsToFrontierNodes
   core::LatencyHistogram candidate;   ///< ComputeCandidatePath + SegmentPath + RefinePathSegment
   core::LatencyHistogram global;      ///< UpdateGlobalGraph (InsertSubGraphs, DetectOverlap, FormConnections on the overlap)
+  core::LatencyHistogram global_plan; ///< RunGlobalRepositioningPlanner: Dijkstra on G_G + EvaluateGlobalPathways
+  core::LatencyHistogram segment_check;  ///< EvaluateSegmentTraversability (+ O_ss and FindAlternativeSegment when blocked)
   core::LatencyHistogram iteration;   ///< the whole iteration
 };
 
@@ -141,6 +164,40 @@ struct ExploreCounters {
   std::uint64_t visited = 0;             ///< candidates reached and remembered
   std::uint64_t global_collision_checks = 0;  ///< UpdateGlobalGraph's checks, all iterations
   std::uint64_t global_nodes_dropped = 0, global_edges_dropped = 0;  ///< G_G full (counted, never a crash)
+  std::uint64_t global_plans = 0;          ///< RunGlobalRepositioningPlanner runs
+  std::uint64_t candidates_retired = 0;    ///< global candidates seen, visited or unreachable
+  std::uint64_t cluster_candidates = 0;    ///< candidates registered from frontier clusters of M_G
+  std::uint64_t segments_blocked = 0;      ///< EvaluateSegmentTraversability said untraversable
+  std::uint64_t alternatives_found = 0;    ///< FindAlternativeSegment found a detour
+  std::uint64_t pathways_removed = 0;      ///< RemovePathWay + UpdateGraph
+  std::uint64_t global_edges_removed = 0;  ///< G_G edges removed by them
+  std::uint64_t attach_failed = 0;         ///< no global node to plan from near the robot
+};
+
+/// A decision of the global planner (docs/global_planning.md, "Events").
+enum class GlobalEventKind : std::uint8_t {
+  kRepositioning,    ///< a pathway to a global frontier candidate
+  kReturnHome,       ///< a pathway home (detail: why)
+  kBlocked,          ///< EvaluateSegmentTraversability: the segment is untraversable
+  kAlternative,      ///< FindAlternativeSegment found a detour
+  kPathwayRemoved,   ///< RemovePathWay + UpdateGraph (edges removed)
+  kReplanned,        ///< RePlan: a new pathway after a removal
+  kArrived,          ///< a pathway's end reached: local exploration resumes
+  kLocalGain,        ///< local exploration found gain on the way: it resumes
+  kStalled,          ///< no progress along a pathway
+  kHomeReached,      ///< mission complete
+  kHomeUnreachable,  ///< no route home: stopped
+};
+const char* to_string(GlobalEventKind k) noexcept;
+
+struct GlobalEvent {
+  core::Time time{};
+  GlobalEventKind kind = GlobalEventKind::kRepositioning;
+  Eigen::Vector3d robot{Eigen::Vector3d::Zero()};  ///< the robot's position
+  Eigen::Vector3d at{Eigen::Vector3d::Zero()};     ///< the blockage, or the pathway's goal
+  double distance_m = 0.0;      ///< to the blockage (kBlocked), or the pathway's length
+  std::uint32_t edges_removed = 0;
+  const char* detail = "";      ///< a static string (why; what)
 };
 
 /// The last iteration, for reports and pictures.
@@ -176,8 +233,29 @@ class LocalExplorer {
               std::span<const map::WorldRay> sweep_rays, const map::WorldModel& world,
               const traversability::TraversabilityGrid* terrain, control::PathSegment& segment) noexcept;
 
-  /// kIdle before the first iteration, kRunning, kLocalExhausted.
+  /// The base's battery charge [%] (BASE_BATTERY; NaN: unknown), for the
+  /// return-home reserve.
+  void set_battery_pct(double pct) noexcept { battery_pct_ = pct; }
+
+  /// kIdle before the first iteration, then the explore mission's states
+  /// (MissionState).
   MissionState state() const noexcept { return state_; }
+  StopReason stop_reason() const noexcept { return stop_reason_; }
+  /// Events so far (a sequence number; the ring keeps the last kMaxEvents).
+  std::uint64_t event_count() const noexcept { return event_count_; }
+  /// Event number `seq` (seq < event_count(), and not older than kMaxEvents).
+  const GlobalEvent& event(std::uint64_t seq) const noexcept { return events_[seq % events_.size()]; }
+  static constexpr std::size_t kMaxEvents = 1024;
+  /// The pathway being executed (repositioning, replanning, returning home).
+  std::span<const Eigen::Vector3d> route() const noexcept { return route_.points(); }
+  /// The G_G edges removed by RemovePathWay (the last kMaxRemovedEdges).
+  std::span<const std::pair<Eigen::Vector3d, Eigen::Vector3d>> removed_edges() const noexcept {
+    return {removed_.data(), removed_count_};
+  }
+  static constexpr std::size_t kMaxRemovedEdges = 4096;
+  const GlobalCandidates& candidates() const noexcept { return candidates_; }
+  /// Where the mission started (home); valid after the first update().
+  const Eigen::Vector3d& home() const noexcept { return home_; }
   const ExploreCounters& counters() const noexcept { return counters_; }
   const StepLatencies& latencies() const noexcept { return latency_; }
   const IterationView& last_iteration() const noexcept { return view_; }
@@ -199,6 +277,43 @@ class LocalExplorer {
                const map::WorldModel& world, const traversability::TraversabilityGrid* terrain,
                ReplanReason reason) noexcept;
   void hold_at(const RobotPose& robot) noexcept;
+  // Algorithm 2 (local_explorer.cpp, "The global planner").
+  void register_candidates() noexcept;
+  void register_frontier_clusters(const map::WorldModel& world) noexcept;
+  /// EvaluateGlobalPathways over the candidates (after Dijkstra on G_G):
+  /// the best valid one, or kNoNode.
+  graph::NodeId best_candidate(const RobotPose& robot, const map::WorldModel& world) noexcept;
+  static constexpr std::uint32_t kMaxUnreachedPlans = 3;
+  static constexpr std::size_t kMaxClusters = 256;
+  bool candidate_valid(graph::NodeId c, const RobotPose& robot, const map::WorldModel& world) const noexcept;
+  graph::NodeId attach(const Eigen::Vector3d& p, const map::WorldModel& world) const noexcept;
+  enum class GlobalPlan : std::uint8_t { kPlanned, kNoAttach, kAtHomeNotStarted, kNoRoute };
+  /// RunGlobalRepositioningPlanner (explore) or PlanReturnToHome: a new
+  /// route_ on success.
+  GlobalPlan plan_global(core::Time now, const RobotPose& robot, const map::WorldModel& world, bool explore,
+                         const char* why) noexcept;
+  /// plan_global; without a plan the robot holds (and retries) or, with no
+  /// route home, the mission stops. True when a route was planned.
+  bool replan_or_stop(core::Time now, const RobotPose& robot, const map::WorldModel& world, bool explore,
+                      const char* why) noexcept;
+  void remember_visit(const Eigen::Vector3d& p) noexcept;
+  void keep_removed(std::size_t written) noexcept;  ///< removed_scratch_ into the ring
+  void enter_replanning(const RobotPose& robot) noexcept;
+  /// The robot stays replanning until it is this far from where it re-planned [m].
+  static constexpr double kReplanningDistanceM = 1.0;
+  /// The robot has left home once farther than this from it [m]; before, an
+  /// exhausted iteration at home holds instead of completing.
+  static constexpr double kLeftHomeDistanceM = 2.0;
+  void follow_route(core::Time now, const RobotPose& robot, const PlanningSpace& space,
+                    const map::WorldModel& world, const traversability::TraversabilityGrid* terrain) noexcept;
+  bool home_due(core::Time now, const RobotPose& robot, const map::WorldModel& world, const char*& why) noexcept;
+  std::size_t refine_end(std::size_t n, const RobotPose& robot, const map::WorldModel& world,
+                         const traversability::TraversabilityGrid* terrain) noexcept;
+  void issue(std::size_t n) noexcept;
+  void stop(const RobotPose& robot, StopReason why) noexcept;
+  void emit(core::Time now, GlobalEventKind kind, const RobotPose& robot, const Eigen::Vector3d& at,
+            double distance_m, std::uint32_t edges_removed = 0, const char* detail = "") noexcept;
+  bool planar() const noexcept { return body_.type == control::RobotType::kLegged; }
 
   ExploreMissionOptions options_;
   RobotBody body_;
@@ -232,6 +347,37 @@ class LocalExplorer {
   core::Time last_stamp_{};
   bool have_iteration_ = false;
   MissionState state_ = MissionState::kIdle;
+  StopReason stop_reason_ = StopReason::kNone;
+  // The global planner.
+  SubGraphBuilder oss_builder_;  ///< SampleNodes in O_ss (repositioning.oss_samples draws)
+  GlobalCandidates candidates_;
+  graph::ShortestPaths global_paths_;
+  std::vector<ScoredPathway> scored_;
+  std::vector<graph::NodeId> gpath_ids_;
+  std::vector<Eigen::Vector3d> gpath_;
+  RouteFollower route_;
+  graph::NodeId route_target_ = graph::kNoNode;
+  bool route_home_ = false;
+  double route_best_remaining_ = 0.0;
+  core::Time route_progress_time_{};
+  std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> removed_;
+  std::size_t removed_count_ = 0, removed_next_ = 0;
+  std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> removed_scratch_;
+  std::vector<map::FrontierCluster> clusters_;
+  Eigen::Vector3d home_{Eigen::Vector3d::Zero()};
+  bool have_home_ = false;
+  bool left_home_ = false;
+  Eigen::Vector3d replan_at_{Eigen::Vector3d::Zero()};
+  Eigen::Vector3d robot_node_{Eigen::Vector3d::Zero()};  ///< this iteration's node 0
+  double robot_node_ground_ = 0.0;                       ///< the robot's z when node 0 was placed
+  mutable std::array<Eigen::Vector3d, control::PathSegment::kMaxWaypoints> check_pts_{};
+  Eigen::Vector3d home_node_{Eigen::Vector3d::Zero()};   ///< the first iteration's node 0
+  bool have_home_node_ = false;
+  core::Time mission_start_{};
+  core::Time last_budget_check_{};
+  double battery_pct_ = std::numeric_limits<double>::quiet_NaN();
+  std::vector<GlobalEvent> events_;
+  std::uint64_t event_count_ = 0;
   ExploreCounters counters_;
   StepLatencies latency_;
   IterationView view_;

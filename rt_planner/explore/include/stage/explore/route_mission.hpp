@@ -46,9 +46,32 @@
 
 namespace stage::explore {
 
-/// kLocalExhausted: the explore mission found no reachable frontier node with
-/// gain (local exploration done around the robot; it holds).
-enum class MissionState : std::uint8_t { kIdle, kRunning, kComplete, kAborted, kLocalExhausted };
+/// The states of the mission state machine (docs/mission.md; the explore
+/// mission's in docs/global_planning.md, "Mission states"). The route
+/// mission: idle, running, complete, aborted. The explore mission: idle,
+/// exploring (local exploration, Algorithm 1), repositioning (a global
+/// pathway to a frontier candidate, Algorithm 2), replanning (a blocked
+/// segment: an alternative from O_ss or a new pathway on the updated G_G),
+/// returning_home, complete (home reached), stopped (with a StopReason);
+/// local_exhausted only with re-positioning off (the robot holds where local
+/// exploration found nothing more).
+enum class MissionState : std::uint8_t {
+  kIdle,
+  kRunning,
+  kComplete,
+  kAborted,
+  kLocalExhausted,
+  kExploring,
+  kRepositioning,
+  kReplanning,
+  kReturningHome,
+  kStopped,
+};
+
+/// Why an explore mission stopped (MissionState::kStopped).
+enum class StopReason : std::uint8_t { kNone, kHomeUnreachable };
+/// "none", "home_unreachable".
+std::string_view to_string(StopReason reason) noexcept;
 
 /// A route that turns by more than this at a waypoint turns back there (a
 /// dead end of a tour): segments end at such a cusp, and the next one starts
@@ -56,7 +79,8 @@ enum class MissionState : std::uint8_t { kIdle, kRunning, kComplete, kAborted, k
 /// the robot onto the segment, which is ambiguous where two legs overlap).
 inline constexpr double kCuspTurnDeg = 100.0;
 
-/// "idle", "running", "complete", "aborted", "local_exhausted".
+/// "idle", "running", "complete", "aborted", "local_exhausted", "exploring",
+/// "repositioning", "replanning", "returning_home", "stopped".
 std::string_view to_string(MissionState state) noexcept;
 
 /// Options of the route mission (`planner.mission` in the app's config).
