@@ -133,6 +133,14 @@ void LocalExplorer::remember_visit(const Eigen::Vector3d& p) noexcept {
   ++counters_.visited;
 }
 
+void LocalExplorer::give_up_target() noexcept {
+  // The pathway's candidate could not be reached: it is retired, and its
+  // place remembered like a visited one, so that a frontier cluster next to
+  // it (re-derived in every plan) does not send the robot there again.
+  if (candidates_.retire(route_target_)) ++counters_.candidates_retired;
+  if (!route_.empty()) remember_visit(route_.goal());
+}
+
 void LocalExplorer::keep_removed(std::size_t written) noexcept {
   for (std::size_t i = 0; i < written; ++i) {
     removed_[removed_next_] = removed_scratch_[i];
@@ -767,7 +775,7 @@ void LocalExplorer::follow_route(core::Time now, const RobotPose& robot, const P
       // No progress: the pathway is given up like a blocked one without
       // removing edges (the map shows nothing in the way).
       emit(now, GlobalEventKind::kStalled, robot, route_.goal(), remaining);
-      if (!route_home_ && candidates_.retire(route_target_)) ++counters_.candidates_retired;
+      if (!route_home_) give_up_target();
       const bool home = route_home_;
       enter_replanning(robot);
       if (!replan_or_stop(now, robot, world, !home, "stalled")) break;
@@ -828,7 +836,7 @@ void LocalExplorer::follow_route(core::Time now, const RobotPose& robot, const P
         removed = global_.remove_edges_in_box(check.blocked_at - at, check.blocked_at + at, removed_scratch_, written);
         keep_removed(written);
       }
-      if (!route_home_ && candidates_.retire(route_target_)) ++counters_.candidates_retired;
+      if (!route_home_) give_up_target();
       ++counters_.pathways_removed;
       counters_.global_edges_removed += removed;
       emit(now, GlobalEventKind::kPathwayRemoved, robot, check.blocked_at, check.distance_m,

@@ -298,6 +298,7 @@ class LocalExplorer {
                       const char* why) noexcept;
   void remember_visit(const Eigen::Vector3d& p) noexcept;
   void keep_removed(std::size_t written) noexcept;  ///< removed_scratch_ into the ring
+  void give_up_target() noexcept;
   void enter_replanning(const RobotPose& robot) noexcept;
   /// The robot stays replanning until it is this far from where it re-planned [m].
   static constexpr double kReplanningDistanceM = 1.0;
