@@ -172,7 +172,8 @@ x = r.get('explore', {})
 shown = ('repositioning', 'return_home', 'pathway_removed', 'replanned', 'home_reached', 'home_unreachable')
 for e in x.get('events', []):
     if e['kind'] in shown:
-        extra = f", {e['edges_removed']} G_G edges removed" if e['edges_removed'] else ""
+        extra = (f", blockage at ({e['at'][0]:.1f}, {e['at'][1]:.1f}), {e['edges_removed']} G_G edges removed"
+                 if e['kind'] == 'pathway_removed' else "")
         print(f"planner: {e['kind']} at {e['t_s']:.1f} s, robot at ({e['robot'][0]:.1f}, {e['robot'][1]:.1f}), "
               f"{e['distance_m']:.2f} m{extra} {('(' + e['detail'] + ')') if e['detail'] else ''}")
 print(f"planner: {x.get('global_plans', 0)} global plans, {x.get('segments_blocked', 0)} blocked segments "

@@ -785,14 +785,32 @@ void LocalExplorer::follow_route(core::Time now, const RobotPose& robot, const P
     const double len = segment_length_m(space, options_.steps.segment);
     std::size_t n = route_.segment(robot_node_, len, seg_pts_);
     const LeggedCheck legged = legged_check(world, options_.steps.legged.max_step_m);
-    const SegmentCheck check = evaluate_segment_traversability(
+    SegmentCheck check = evaluate_segment_traversability(
         world, robot_node_, {seg_pts_.data() + 1, n > 0 ? n - 1 : 0},
         options_.steps.connections.robot_blind_zone_m, planar() ? &legged : nullptr);
+    Eigen::Vector3d end = n > 0 ? seg_pts_[n - 1] : robot_node_;
+    double checked_m = len;
+    const double horizon = space.visibility_m();
+    if (check.traversable && horizon > len) {
+      // Farther along the pathway, as far as the point cloud sees: an
+      // obstacle now mapped on it (a door that closed, a rockfall) is found
+      // before the segment reaches it. Only occupied space (and, legged, a
+      // step) counts there: unknown space ahead is not yet a change.
+      const std::size_t n_far = route_.segment(robot_node_, horizon, check_pts_);
+      const SegmentCheck far = evaluate_segment_traversability(
+          world, robot_node_, {check_pts_.data() + 1, n_far > 0 ? n_far - 1 : 0},
+          std::numeric_limits<double>::infinity(), planar() ? &legged : nullptr);
+      if (!far.traversable && n_far > 0) {
+        check = far;
+        end = check_pts_[n_far - 1];
+        checked_m = horizon;
+      }
+    }
     if (!check.traversable) {
       ++counters_.segments_blocked;
       emit(now, GlobalEventKind::kBlocked, robot, check.blocked_at, check.distance_m);
-      // OrientedSamplingSpace, SampleNodes, FindAlternativeSegment.
-      const Eigen::Vector3d end = seg_pts_[n - 1];
+      // OrientedSamplingSpace, SampleNodes, FindAlternativeSegment, towards
+      // the end of what was checked.
       const PlanningSpace oss = oriented_sampling_space(robot.position, end, space, o);
       (void)oss_builder_.sample_nodes(oss, world, body_, rng_, graph_);
       (void)oss_builder_.form_connections(graph_, world, body_);
@@ -802,7 +820,7 @@ void LocalExplorer::follow_route(core::Time now, const RobotPose& robot, const P
         ++counters_.alternatives_found;
         const std::size_t m = path_positions(graph_, paths_, alt, path_ids_, path_);
         emit(now, GlobalEventKind::kAlternative, robot, graph_.position(alt), paths_.distance(alt));
-        const std::size_t rejoin = route_.index_at(robot_node_, len);
+        const std::size_t rejoin = route_.index_at(robot_node_, checked_m);
         if (m >= 2 && route_.splice({path_.data(), m}, rejoin)) {
           enter_replanning(robot);
           n = route_.segment(robot_node_, len, seg_pts_);
