@@ -22,12 +22,12 @@
 namespace stage::sim {
 namespace {
 
-constexpr std::array<std::string_view, 18> kStandardKeys = {
+constexpr std::array<std::string_view, 19> kStandardKeys = {
     "format_version",      "scenario",      "mode",       "seed",
     "sim_time_s",          "outcome",       "mission_state", "coverage",   "explored_volume_m3",
     "reachable_volume_m3", "distance_m",    "collisions", "collision_count",
     "planner_latency_ms",  "planner_cpu_s", "events",     "series",
-    "map_accuracy"};
+    "map_accuracy",        "mission_states"};
 constexpr int kFormatVersion = 1;
 
 bool is_standard_key(const std::string& key) {
@@ -147,20 +147,30 @@ cv::Scalar bgr(colors::Bgr c) {
 }
 
 constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
-constexpr double kFontScale = 0.45;
+constexpr double kFontScale = kBaseFontScale;
 const cv::Scalar kBlack(0, 0, 0);
 const cv::Scalar kGrey(160, 160, 160);
 const cv::Scalar kLightGrey(225, 225, 225);
 
+/// Stroke width of text drawn at `scale`: 1 px below 3 times the base size,
+/// then 1 px more per twice the base size (thin strokes on large text are
+/// hard to read).
+int text_thickness(double scale) {
+  return std::max(1, static_cast<int>(std::lround(scale / (2.0 * kBaseFontScale))));
+}
+
 void text(cv::Mat& img, const std::string& s, int x, int y, const cv::Scalar& colour = kBlack,
           double scale = kFontScale) {
-  cv::putText(img, s, cv::Point(x, y), kFont, scale, colour, 1, cv::LINE_AA);
+  cv::putText(img, s, cv::Point(x, y), kFont, scale, colour, text_thickness(scale), cv::LINE_AA);
 }
 
 int text_width(const std::string& s, double scale = kFontScale) {
   int baseline = 0;
-  return cv::getTextSize(s, kFont, scale, 1, &baseline).width;
+  return cv::getTextSize(s, kFont, scale, text_thickness(scale), &baseline).width;
 }
+
+/// A length of the base layout [px] at size factor `scale`, rounded.
+int scaled(double px, double scale) { return static_cast<int>(std::lround(px * scale)); }
 
 std::string fmt(double v, int precision = 3) {
   char buf[64];
@@ -209,10 +219,22 @@ int legend_rows(const TopDownInputs& in) {
   int rows = 9 + 3;  // 9 swatches always drawn; the slice (up to 2 lines), the axes
   if (in.terrain) rows += 4;
   for (const bool drawn : {!in.subgraph_edges.empty(), !in.subgraph_nodes.empty(),
-                           !in.frontier_nodes.empty(), !in.chosen_path.empty()}) {
+                           !in.frontier_nodes.empty(), !in.chosen_path.empty(),
+                           !in.replanned_route.empty(), in.home.has_value()}) {
     if (drawn) ++rows;
   }
   return rows;
+}
+
+/// The margins around the map and the legend at size factor `scale` [px]:
+/// they grow like the lines (white space needs no more), the bottom one,
+/// which holds the scale bar, like the text.
+int margin_px(double scale) { return scaled(kMarginPx, line_scale_for(scale)); }
+
+/// Height of the legend with `rows` rows at size factor `scale` [px] (the
+/// title, the rows, the margins above and below).
+int legend_height_px(int rows, double scale) {
+  return scaled(40, scale) + rows * scaled(kLegendRowPx, scale) + 2 * margin_px(scale);
 }
 
 }  // namespace
@@ -284,6 +306,11 @@ nlohmann::json to_json(const RunReport& r) {
                       {"distance_m", num(s.distance_m)}});
   }
   j["series"] = std::move(series);
+  nlohmann::json states = nlohmann::json::array();
+  for (const MissionStateEntry& m : r.mission_states) {
+    states.push_back({{"t_s", num(m.t_s)}, {"state", m.state}});
+  }
+  j["mission_states"] = std::move(states);
   if (r.map_accuracy) {
     const MapAccuracy& a = *r.map_accuracy;
     nlohmann::json acc = {{"map_voxel_m", num(a.map_voxel_m)},
@@ -364,6 +391,16 @@ RunReport from_json(const nlohmann::json& j) {
     row.distance_m = get_number(s, "distance_m", "series[].");
     r.series.push_back(row);
   }
+  // Reports written before the mission states were recorded: none.
+  if (j.contains("mission_states")) {
+    for (const nlohmann::json& m : get_array(j, "mission_states")) {
+      get_object(m, "mission_states[]");
+      MissionStateEntry e;
+      e.t_s = get_number(m, "t_s", "mission_states[].");
+      e.state = get_string(m, "state", "mission_states[].");
+      r.mission_states.push_back(std::move(e));
+    }
+  }
   if (const auto it = j.find("map_accuracy"); it != j.end()) {
     const nlohmann::json& acc = get_object(*it, "map_accuracy");
     MapAccuracy a;
@@ -441,6 +478,8 @@ TopDownLayout topdown_layout(const TopDownInputs& in) {
   for (const auto& p : in.subgraph_nodes) grow(p);
   for (const auto& p : in.frontier_nodes) grow(p);
   for (const auto& p : in.chosen_path) grow(p);
+  for (const auto& p : in.replanned_route) grow(p);
+  if (in.home) grow(*in.home);
   for (const auto* edges : {&in.graph_edges, &in.removed_edges, &in.subgraph_edges}) {
     for (const auto& e : *edges) {
       grow(e.first);
@@ -460,19 +499,37 @@ TopDownLayout topdown_layout(const TopDownInputs& in) {
   const double w_m = l.max_x_m - l.min_x_m;
   const double h_m = l.max_y_m - l.min_y_m;
 
-  double ppm = (std::isfinite(in.px_per_m) && in.px_per_m > 0.0) ? in.px_per_m : 10.0;
-  // One pixel of slack for the ceil below.
-  ppm = std::min(ppm,
-                 static_cast<double>(kMaxImageSidePx - 3 * kMarginPx - kLegendWidthPx - 1) / w_m);
-  ppm = std::min(ppm, static_cast<double>(kMaxImageSidePx - kMarginPx - kBottomPx - 1) / h_m);
-  l.px_per_m = ppm;
-  l.map_x0_px = kMarginPx;
-  l.map_y0_px = kMarginPx;
-  l.map_width_px = std::max(1, static_cast<int>(std::ceil(w_m * ppm)));
-  l.map_height_px = std::max(1, static_cast<int>(std::ceil(h_m * ppm)));
-  l.width_px = l.map_x0_px + l.map_width_px + kMarginPx + kLegendWidthPx + kMarginPx;
-  l.height_px = std::max(l.map_y0_px + l.map_height_px + kBottomPx,
-                         40 + legend_rows(in) * kLegendRowPx + 2 * kMarginPx);
+  const double requested_ppm =
+      (std::isfinite(in.px_per_m) && in.px_per_m > 0.0) ? in.px_per_m : 10.0;
+  const int rows = legend_rows(in);
+  // The sizes with margins, legend and scale bar at size factor `scale`.
+  const auto size_at = [&](double scale) {
+    const int margin = margin_px(scale);
+    const int legend_w = scaled(kLegendWidthPx, scale);
+    const int bottom = scaled(kBottomPx, scale);
+    // One pixel of slack for the ceil below.
+    double ppm = requested_ppm;
+    ppm = std::min(ppm, static_cast<double>(kMaxImageSidePx - 3 * margin - legend_w - 1) / w_m);
+    ppm = std::min(ppm, static_cast<double>(kMaxImageSidePx - margin - bottom - 1) / h_m);
+    l.ui_scale = scale;
+    l.px_per_m = ppm;
+    l.map_x0_px = margin;
+    l.map_y0_px = margin;
+    l.map_width_px = std::max(1, static_cast<int>(std::ceil(w_m * ppm)));
+    l.map_height_px = std::max(1, static_cast<int>(std::ceil(h_m * ppm)));
+    l.width_px = l.map_x0_px + l.map_width_px + margin + legend_w + margin;
+    l.height_px =
+        std::max(l.map_y0_px + l.map_height_px + bottom, legend_height_px(rows, scale));
+  };
+  size_at(1.0);
+  // Text, legend and lines grow with the picture as laid out at scale 1 (the
+  // map then shrinks to make room; the factor is not recomputed), at most so
+  // far that the legend still fits (each rounded length of legend_height_px
+  // can add half a pixel).
+  const double wanted = static_cast<double>(std::max(l.width_px, l.height_px)) / kUiReferencePx;
+  const double fits = (kMaxImageSidePx - 2.0 - 0.5 * rows) / legend_height_px(rows, 1.0);
+  const double scale = std::clamp(wanted, 1.0, std::max(1.0, fits));
+  if (scale > 1.0) size_at(scale);
 
   // The z slice.
   if (in.z_range_m && std::isfinite(in.z_range_m->first) && std::isfinite(in.z_range_m->second)) {
@@ -619,10 +676,26 @@ void draw_polyline(cv::Mat& img, const TopDownLayout& l, const std::vector<Eigen
   }
 }
 
-/// A frontier node: a filled disc with a black ring (7 px across).
-void draw_frontier_node(cv::Mat& img, cv::Point p) {
-  cv::circle(img, p, 3, kBlack, cv::FILLED, cv::LINE_8);
-  cv::circle(img, p, 2, bgr(colors::kFrontierNode), cv::FILLED, cv::LINE_8);
+/// Line width / marker size `base_px` of the scale-1 picture in layout `l`.
+int line_px(const TopDownLayout& l, double base_px) {
+  return std::max(1, static_cast<int>(std::lround(base_px * l.line_scale())));
+}
+
+/// A frontier node: a filled disc with a black ring (7 px across at scale 1).
+void draw_frontier_node(cv::Mat& img, const TopDownLayout& l, cv::Point p) {
+  cv::circle(img, p, line_px(l, 3), kBlack, cv::FILLED, cv::LINE_8);
+  cv::circle(img, p, line_px(l, 2), bgr(colors::kFrontierNode), cv::FILLED, cv::LINE_8);
+}
+
+/// Home: a gold triangle pointing up with a black outline, centred on `p`
+/// (17 px across at scale 1, larger than the other markers: one per picture).
+void draw_home(cv::Mat& img, const TopDownLayout& l, cv::Point p) {
+  const int r = line_px(l, 8);
+  const std::array<cv::Point, 3> tri = {cv::Point(p.x, p.y - r), cv::Point(p.x - r, p.y + r),
+                                        cv::Point(p.x + r, p.y + r)};
+  cv::fillConvexPoly(img, tri.data(), static_cast<int>(tri.size()), bgr(colors::kHome), cv::LINE_8);
+  const std::vector<cv::Point> outline(tri.begin(), tri.end());
+  cv::polylines(img, outline, true, kBlack, line_px(l, 1), cv::LINE_8);
 }
 
 cv::Scalar class_bgr(std::uint8_t cls) {
@@ -656,82 +729,98 @@ void draw_terrain(cv::Mat& img, const TopDownLayout& l, const TerrainLayer& t) {
 }
 
 void draw_legend(cv::Mat& img, const TopDownLayout& l, const TopDownInputs& in) {
-  const int x0 = l.map_x0_px + l.map_width_px + kMarginPx;
-  int y = l.map_y0_px + 10;
-  text(img, "legend", x0, y, kBlack, 0.55);
-  y += 14;
+  // Every length of the scale-1 legend times ui_scale, the swatches' lines
+  // as wide as on the map.
+  const double s = l.ui_scale;
+  const double font = l.font_scale();
+  const int x0 = l.map_x0_px + l.map_width_px + l.map_x0_px;  // one margin right of the map
+  const int row_px = scaled(kLegendRowPx, s);
+  int y = l.map_y0_px + scaled(10, s);
+  text(img, "legend", x0, y, kBlack, 0.55 * s);
+  y += scaled(14, s);
   const auto row = [&](const std::string& label, auto&& swatch) {
-    y += kLegendRowPx;
-    swatch(cv::Point(x0 + 12, y - 5));
-    text(img, label, x0 + 34, y);
+    y += row_px;
+    swatch(cv::Point(x0 + scaled(12, s), y - scaled(5, s)));
+    text(img, label, x0 + scaled(34, s), y, kBlack, font);
+  };
+  const cv::Size box_size(scaled(16, s), scaled(12, s));
+  const auto box_at = [&](cv::Point p) {
+    return cv::Rect(cv::Point(p.x - box_size.width / 2, p.y - box_size.height / 2), box_size);
   };
   const auto box = [&](colors::Bgr c) {
-    return [&img, c](cv::Point p) {
-      cv::rectangle(img, cv::Rect(p.x - 8, p.y - 6, 16, 12), bgr(c), cv::FILLED);
-      cv::rectangle(img, cv::Rect(p.x - 8, p.y - 6, 16, 12), kGrey, 1);
+    return [&, c](cv::Point p) {
+      cv::rectangle(img, box_at(p), bgr(c), cv::FILLED);
+      cv::rectangle(img, box_at(p), kGrey, std::max(1, scaled(1, s)));
     };
   };
-  const auto line = [&](colors::Bgr c, int thickness) {
-    return [&img, c, thickness](cv::Point p) {
-      cv::line(img, cv::Point(p.x - 10, p.y), cv::Point(p.x + 10, p.y), bgr(c), thickness,
-               cv::LINE_8);
+  const auto line = [&](colors::Bgr c, int base_px) {
+    return [&, c, base_px](cv::Point p) {
+      const int half = scaled(10, s);
+      cv::line(img, cv::Point(p.x - half, p.y), cv::Point(p.x + half, p.y), bgr(c),
+               line_px(l, base_px), cv::LINE_8);
     };
   };
   row("ground truth walls", box(colors::kTruthWall));
   row("explored free", box(colors::kExploredFree));
   row("explored occupied", box(colors::kExploredOccupied));
   row("global graph edge", line(colors::kGraphEdge, 1));
-  row("removed edge", line(colors::kRemovedEdge, 2));
+  row("removed G_G edge", line(colors::kRemovedEdge, 3));
   if (!in.subgraph_edges.empty()) row("local sub-graph edge", line(colors::kSubGraphEdge, 1));
   if (!in.subgraph_nodes.empty()) {
     row("local sub-graph node", [&](cv::Point p) {
-      cv::circle(img, p, 1, bgr(colors::kSubGraphNode), cv::FILLED, cv::LINE_8);
+      cv::circle(img, p, line_px(l, 1), bgr(colors::kSubGraphNode), cv::FILLED, cv::LINE_8);
     });
   }
   if (!in.frontier_nodes.empty())
-    row("frontier node", [&](cv::Point p) { draw_frontier_node(img, p); });
+    row("frontier node", [&](cv::Point p) { draw_frontier_node(img, l, p); });
+  if (!in.replanned_route.empty()) row("re-planned route", line(colors::kReplannedRoute, 7));
   if (!in.chosen_path.empty()) row("path to chosen node", line(colors::kChosenPath, 4));
   row("trajectory", line(colors::kTrajectory, 2));
-  row("route waypoint",
-      [&](cv::Point p) { cv::circle(img, p, 5, bgr(colors::kWaypoint), 2, cv::LINE_8); });
-  row("frontier",
-      [&](cv::Point p) { cv::circle(img, p, 2, bgr(colors::kFrontier), cv::FILLED, cv::LINE_8); });
+  if (in.home) row("home", [&](cv::Point p) { draw_home(img, l, p); });
+  row("route waypoint", [&](cv::Point p) {
+    cv::circle(img, p, line_px(l, 5), bgr(colors::kWaypoint), line_px(l, 2), cv::LINE_8);
+  });
+  row("frontier", [&](cv::Point p) {
+    cv::circle(img, p, line_px(l, 2), bgr(colors::kFrontier), cv::FILLED, cv::LINE_8);
+  });
   row("collision", [&](cv::Point p) {
-    cv::drawMarker(img, p, bgr(colors::kCollision), cv::MARKER_CROSS, 12, 2, cv::LINE_8);
+    cv::drawMarker(img, p, bgr(colors::kCollision), cv::MARKER_CROSS, line_px(l, 12), line_px(l, 2),
+                   cv::LINE_8);
   });
   if (in.terrain) {
-    const auto cls_box = [&img](std::uint8_t c) {
-      return [&img, c](cv::Point p) {
-        cv::rectangle(img, cv::Rect(p.x - 8, p.y - 6, 16, 12), class_bgr(c), cv::FILLED);
-      };
+    const auto cls_box = [&](std::uint8_t c) {
+      return [&, c](cv::Point p) { cv::rectangle(img, box_at(p), class_bgr(c), cv::FILLED); };
     };
     row("terrain flat", cls_box(1));
     row("terrain rough", cls_box(2));
     row("terrain step", cls_box(3));
     row("terrain obstacle", cls_box(4));
   }
-  y += kLegendRowPx;
+  y += row_px;
   if (l.follows_trajectory) {
-    text(img, "slice " + fmt(kSliceLowM) + " .. " + fmt(kSliceHighM) + " m", x0, y);
-    y += kLegendRowPx;
-    text(img, "above the trajectory", x0, y);
+    text(img, "slice " + fmt(kSliceLowM) + " .. " + fmt(kSliceHighM) + " m", x0, y, kBlack, font);
+    y += row_px;
+    text(img, "above the trajectory", x0, y, kBlack, font);
   } else {
-    text(img, "slice z " + fmt(l.z_min_m) + " .. " + fmt(l.z_max_m) + " m", x0, y);
+    text(img, "slice z " + fmt(l.z_min_m) + " .. " + fmt(l.z_max_m) + " m", x0, y, kBlack, font);
   }
-  y += kLegendRowPx;
-  text(img, "x right, y up", x0, y);
+  y += row_px;
+  text(img, "x right, y up", x0, y, kBlack, font);
 }
 
 void draw_scale_bar(cv::Mat& img, const TopDownLayout& l) {
-  const double len_m = nice_step(100.0 / l.px_per_m);
+  const double s = l.ui_scale;
+  const double len_m = nice_step(100.0 * s / l.px_per_m);
   const int len_px = std::max(1, static_cast<int>(std::lround(len_m * l.px_per_m)));
   const int x0 = l.map_x0_px;
-  const int y0 = l.map_y0_px + l.map_height_px + 25;
-  cv::line(img, cv::Point(x0, y0), cv::Point(x0 + len_px, y0), kBlack, 3, cv::LINE_8);
-  cv::line(img, cv::Point(x0, y0 - 5), cv::Point(x0, y0 + 5), kBlack, 1, cv::LINE_8);
-  cv::line(img, cv::Point(x0 + len_px, y0 - 5), cv::Point(x0 + len_px, y0 + 5), kBlack, 1,
+  const int y0 = l.map_y0_px + l.map_height_px + scaled(25, s);
+  const int tick = scaled(5, s);
+  const int thin = std::max(1, scaled(1, s));
+  cv::line(img, cv::Point(x0, y0), cv::Point(x0 + len_px, y0), kBlack, scaled(3, s), cv::LINE_8);
+  cv::line(img, cv::Point(x0, y0 - tick), cv::Point(x0, y0 + tick), kBlack, thin, cv::LINE_8);
+  cv::line(img, cv::Point(x0 + len_px, y0 - tick), cv::Point(x0 + len_px, y0 + tick), kBlack, thin,
            cv::LINE_8);
-  text(img, fmt(len_m) + " m", x0 + len_px + 8, y0 + 5);
+  text(img, fmt(len_m) + " m", x0 + len_px + scaled(8, s), y0 + tick, kBlack, l.font_scale());
 }
 
 }  // namespace
@@ -751,28 +840,38 @@ void write_map_topdown_png(const TopDownInputs& in, const std::string& path) {
                 cv::Rect(l.map_x0_px - 1, l.map_y0_px - 1, l.map_width_px + 2, l.map_height_px + 2),
                 kGrey, 1);
 
-  draw_edges(img, l, in.graph_edges, colors::kGraphEdge, 1);
-  draw_edges(img, l, in.removed_edges, colors::kRemovedEdge, 2);
+  draw_edges(img, l, in.graph_edges, colors::kGraphEdge, line_px(l, 1));
+  // Removed after G_G was drawn from: thicker, so that one stands out among the kept ones.
+  draw_edges(img, l, in.removed_edges, colors::kRemovedEdge, line_px(l, 3));
   // The explore mission's last local plan: over the map, under the trajectory.
-  draw_edges(img, l, in.subgraph_edges, colors::kSubGraphEdge, 1);
+  draw_edges(img, l, in.subgraph_edges, colors::kSubGraphEdge, line_px(l, 1));
   for (const auto& n : in.subgraph_nodes) {
     if (finite2(n))
-      cv::circle(img, px(l, n), 1, bgr(colors::kSubGraphNode), cv::FILLED, cv::LINE_8);
+      cv::circle(img, px(l, n), line_px(l, 1), bgr(colors::kSubGraphNode), cv::FILLED, cv::LINE_8);
   }
   for (const auto& f : in.frontiers) {
-    if (finite2(f)) cv::circle(img, px(l, f), 1, bgr(colors::kFrontier), cv::FILLED, cv::LINE_8);
+    if (finite2(f))
+      cv::circle(img, px(l, f), line_px(l, 1), bgr(colors::kFrontier), cv::FILLED, cv::LINE_8);
   }
   for (const auto& f : in.frontier_nodes) {
-    if (finite2(f)) draw_frontier_node(img, px(l, f));
+    if (finite2(f)) draw_frontier_node(img, l, px(l, f));
   }
-  draw_polyline(img, l, in.chosen_path, colors::kChosenPath, 4);
-  draw_polyline(img, l, in.trajectory, colors::kTrajectory, 2);
+  // The global pathway in execution: a wide band under the chosen path and
+  // the trajectory, which it often retraces (re-positioning goes back through
+  // explored space), so both stay visible on it.
+  draw_polyline(img, l, in.replanned_route, colors::kReplannedRoute, line_px(l, 7));
+  draw_polyline(img, l, in.chosen_path, colors::kChosenPath, line_px(l, 4));
+  draw_polyline(img, l, in.trajectory, colors::kTrajectory, line_px(l, 2));
+  if (in.home && finite2(*in.home)) draw_home(img, l, px(l, *in.home));
   for (const auto& w : in.route_waypoints) {
-    if (finite2(w)) cv::circle(img, px(l, w), 5, bgr(colors::kWaypoint), 2, cv::LINE_8);
+    if (finite2(w))
+      cv::circle(img, px(l, w), line_px(l, 5), bgr(colors::kWaypoint), line_px(l, 2), cv::LINE_8);
   }
   for (const auto& c : in.collisions) {
-    if (finite2(c))
-      cv::drawMarker(img, px(l, c), bgr(colors::kCollision), cv::MARKER_CROSS, 12, 2, cv::LINE_8);
+    if (finite2(c)) {
+      cv::drawMarker(img, px(l, c), bgr(colors::kCollision), cv::MARKER_CROSS, line_px(l, 12),
+                     line_px(l, 2), cv::LINE_8);
+    }
   }
   draw_legend(img, l, in);
   draw_scale_bar(img, l);
@@ -809,8 +908,29 @@ void write_class_image_png(const std::vector<std::uint8_t>& classes, int width, 
 
 // --- explored_volume.png ---------------------------------------------------
 
+colors::Bgr colors::mission_state_colour(std::string_view state) noexcept {
+  // Light tints, far enough apart to tell neighbouring bands apart.
+  static constexpr std::array<std::pair<std::string_view, Bgr>, 10> kPalette = {{
+      {"idle", {240, 240, 240}},             // near white
+      {"running", {250, 225, 200}},          // light blue
+      {"exploring", {210, 245, 210}},        // light green
+      {"repositioning", {180, 240, 250}},    // light yellow
+      {"replanning", {190, 215, 255}},       // peach
+      {"returning_home", {245, 210, 230}},   // lavender
+      {"complete", {240, 235, 190}},         // light cyan
+      {"stopped", {200, 200, 250}},          // light red
+      {"local_exhausted", {175, 190, 210}},  // taupe
+      {"aborted", {200, 180, 235}},          // pink
+  }};
+  for (const auto& [name, colour] : kPalette) {
+    if (name == state) return colour;
+  }
+  return kOtherState;
+}
+
 void write_explored_volume_png(const std::vector<SeriesRow>& series, const std::string& path,
-                               double reachable_volume_m3) {
+                               double reachable_volume_m3,
+                               const std::vector<MissionStateEntry>& mission_states) {
   constexpr int kLeft = 80;
   constexpr int kRight = 80;
   constexpr int kTop = 50;
@@ -826,6 +946,10 @@ void write_explored_volume_png(const std::vector<SeriesRow>& series, const std::
   for (const SeriesRow& s : series) {
     if (std::abs(s.t_s) < kLimit && std::abs(s.explored_volume_m3) < kLimit) rows.push_back(s);
   }
+  std::vector<MissionStateEntry> states;
+  for (const MissionStateEntry& m : mission_states) {
+    if (std::abs(m.t_s) < kLimit) states.push_back(m);
+  }
   const double reachable =
       reachable_volume_m3 > 0.0 && reachable_volume_m3 < kLimit ? reachable_volume_m3 : 0.0;
   double t_max = 0.0;
@@ -834,6 +958,8 @@ void write_explored_volume_png(const std::vector<SeriesRow>& series, const std::
     t_max = std::max(t_max, s.t_s);
     v_max = std::max(v_max, s.explored_volume_m3);
   }
+  for (const MissionStateEntry& m : states) t_max = std::max(t_max, m.t_s);
+  const double t_end = t_max;  // the end of the data: where the last state's band ends
   if (!(t_max > 0.0)) t_max = 1.0;
   v_max = v_max > 0.0 ? 1.1 * v_max : 1.0;
   const double t_step = nice_step(t_max / 6.0);
@@ -845,6 +971,18 @@ void write_explored_volume_png(const std::vector<SeriesRow>& series, const std::
     return cv::Point(kLeft + static_cast<int>(std::lround(t / t_max * pw)),
                      kTop + ph - static_cast<int>(std::lround(v / v_max * ph)));
   };
+
+  // Mission states: background bands, each from its change to the next one
+  // (the last to the end of the data), under the grid and the curves.
+  for (std::size_t i = 0; i < states.size(); ++i) {
+    const double t1 = i + 1 < states.size() ? states[i + 1].t_s : t_end;
+    const int u0 = std::clamp(to_px(states[i].t_s, 0.0).x, kLeft, kLeft + pw);
+    const int u1 = std::clamp(to_px(t1, 0.0).x, kLeft, kLeft + pw);
+    if (u1 > u0) {
+      cv::rectangle(img, cv::Rect(u0, kTop, u1 - u0, ph),
+                    bgr(colors::mission_state_colour(states[i].state)), cv::FILLED);
+    }
+  }
 
   // Grid, ticks and labels.
   for (double t = 0.0; t <= t_max + 1e-9 * t_max; t += t_step) {
@@ -911,14 +1049,58 @@ void write_explored_volume_png(const std::vector<SeriesRow>& series, const std::
   text(img, title, kLeft, 25, kBlack, 0.55);
   const int kx = kLeft + 12;
   int ky = kTop + 20;
+  // The states seen, in order of first appearance, flow in rows after the
+  // curves' key, up to about half the plot's width; the key then sits on a
+  // light box, readable over the bands.
+  struct StateKey {
+    std::string name;
+    cv::Point at;  // the swatch's lower-left corner, the text's baseline
+  };
+  std::vector<StateKey> state_keys;
+  constexpr int kRowPx = 18;
+  constexpr int kSwatchPx = 14;
+  int key_right = kx + 30 + text_width(reachable > 0.0 ? "covered reachable volume (coverage)"
+                                                       : "explored volume");
+  {
+    const int wrap = kx + pw / 2 + 60;
+    int x = kx;
+    int y = ky + (reachable > 0.0 ? 2 : 1) * kRowPx;
+    for (const MissionStateEntry& m : states) {
+      const bool known = std::any_of(state_keys.begin(), state_keys.end(),
+                                     [&](const StateKey& k) { return k.name == m.state; });
+      if (known) continue;
+      const int w = kSwatchPx + 4 + text_width(m.state);
+      if (x > kx && x + w > wrap) {
+        x = kx;
+        y += kRowPx;
+      }
+      state_keys.push_back({m.state, cv::Point(x, y)});
+      key_right = std::max(key_right, x + w);
+      x += w + 14;
+    }
+  }
+  if (!state_keys.empty()) {
+    const cv::Rect box = cv::Rect(cv::Point(kx - 8, kTop + 6),
+                                  cv::Point(key_right + 8, state_keys.back().at.y + 8)) &
+                         cv::Rect(kLeft + 1, kTop + 1, pw - 1, ph - 1);
+    cv::Mat under = img(box);
+    under.convertTo(under, -1, 0.2, 0.8 * 255.0);  // 80 % white over what is drawn
+    cv::rectangle(img, box, kGrey, 1, cv::LINE_8);
+  }
   cv::line(img, cv::Point(kx, ky - 4), cv::Point(kx + 24, ky - 4), bgr(colors::kVolumeCurve), 2,
            cv::LINE_8);
   text(img, "explored volume", kx + 30, ky);
   if (reachable > 0.0) {
-    ky += 18;
+    ky += kRowPx;
     cv::line(img, cv::Point(kx, ky - 4), cv::Point(kx + 24, ky - 4), bgr(colors::kCoverageCurve), 2,
              cv::LINE_8);
     text(img, "covered reachable volume (coverage)", kx + 30, ky);
+  }
+  for (const StateKey& k : state_keys) {
+    const cv::Rect swatch(k.at.x, k.at.y - 11, kSwatchPx, 12);
+    cv::rectangle(img, swatch, bgr(colors::mission_state_colour(k.name)), cv::FILLED);
+    cv::rectangle(img, swatch, kGrey, 1, cv::LINE_8);
+    text(img, k.name, k.at.x + kSwatchPx + 4, k.at.y);
   }
   write_png(img, path);
 }

@@ -181,6 +181,11 @@ void RunRecorder::add_sample(core::Time now, const sim::CoverageSample& sample) 
 
 void RunRecorder::progress(core::Time now, std::string_view mission, std::size_t reached,
                            std::size_t total, bool force) {
+  // Every call, before the line's throttle: a state held for less than a
+  // progress period still shows in the report.
+  if (mission_states_.empty() || mission_states_.back().state != mission) {
+    mission_states_.push_back({sim_time_s(now), std::string(mission)});
+  }
   if (!force && now < next_progress_) return;
   while (next_progress_ <= now) next_progress_ += scenario_.progress_period;
   if (options_.quiet) return;
@@ -233,6 +238,7 @@ sim::RunReport RunRecorder::make_report(core::Time now, RunOutcome outcome, std:
   std::sort(r.events.begin(), r.events.end(),
             [](const sim::EventEntry& a, const sim::EventEntry& b) { return a.t_s < b.t_s; });
   r.series = series_;
+  r.mission_states = mission_states_;
   return r;
 }
 
@@ -317,6 +323,14 @@ void add_local_plan(const explore::LocalExplorer& explorer, sim::TopDownInputs& 
   }
   const auto path = explorer.chosen_path();
   in.chosen_path.assign(path.begin(), path.end());
+  // The global layer: the pathway in execution, the G_G edges the
+  // re-planner removed, home.
+  const auto route = explorer.route();
+  in.replanned_route.assign(route.begin(), route.end());
+  const auto removed = explorer.removed_edges();
+  in.removed_edges.assign(removed.begin(), removed.end());
+  in.home.reset();
+  if (explorer.has_home()) in.home = explorer.home();
   // The global graph G_G (UpdateGlobalGraph of every iteration).
   const graph::Graph& gg = explorer.global_graph().graph();
   in.graph_edges.clear();
@@ -348,7 +362,7 @@ void RunRecorder::write(sim::RunReport& report, const octomap::OcTree* explored,
   if (explorer != nullptr) add_local_plan(*explorer, in);
   sim::write_map_topdown_png(in, options_.report_dir + "/map_topdown.png");
   sim::write_explored_volume_png(report.series, options_.report_dir + "/explored_volume.png",
-                                 report.reachable_volume_m3);
+                                 report.reachable_volume_m3, report.mission_states);
 }
 
 }  // namespace stage::sim_tool

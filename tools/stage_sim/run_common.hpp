@@ -67,7 +67,9 @@ class RunRecorder {
   void add_sample(core::Time now, const sim::CoverageSample& sample);
   bool series_due(core::Time now) const noexcept { return now >= next_series_; }
   /// Prints the progress line when due: sim time, explored volume,
-  /// coverage, distance, mission state.
+  /// coverage, distance, mission state. Every call (due or not) records a
+  /// change of `mission` (report.json mission_states, the bands of
+  /// explored_volume.png).
   void progress(core::Time now, std::string_view mission, std::size_t waypoints_reached,
                 std::size_t waypoints_total, bool force = false);
 
@@ -116,6 +118,7 @@ class RunRecorder {
   sim::MapAccuracyCounter accuracy_;  // the reachable space at the start
   sim::CoverageSample latest_{};
   std::vector<sim::SeriesRow> series_;
+  std::vector<sim::MissionStateEntry> mission_states_;  // one per change, from the first call
   std::vector<Watch> watches_;
   std::size_t fired_seen_ = 0;
   core::Time next_series_{};
@@ -154,7 +157,9 @@ class TerrainEventWatch {
 /// (docs/simulator.md "Report directory"): the sub-graph's nodes and edges
 /// (each undirected edge once), its frontier nodes and the path to the
 /// chosen one, into `in`'s subgraph_nodes, subgraph_edges, frontier_nodes
-/// and chosen_path.
+/// and chosen_path; the global graph G_G, the G_G edges the re-planner
+/// removed, the pathway in execution and home into graph_edges,
+/// removed_edges, replanned_route and home.
 void add_local_plan(const explore::LocalExplorer& explorer, sim::TopDownInputs& in);
 
 /// The traversability grid as a layer of map_topdown.png.

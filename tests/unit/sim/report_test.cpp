@@ -1,8 +1,10 @@
-// Run report: report.json round trip with every required key typed right,
-// atomic writes and clear errors; map_topdown.png and explored_volume.png
-// written, readable, sized as laid out, with the drawn items (also the
-// explore mission's local plan) at their projected pixels; empty inputs
-// still give valid pictures.
+// Run report: report.json round trip with every required key typed right
+// (also the mission states), atomic writes and clear errors;
+// map_topdown.png and explored_volume.png written, readable, sized as laid
+// out, with the drawn items (also the explore mission's local plan, the
+// re-planned route, removed G_G edges and home) at their projected pixels;
+// a legend that grows with the picture; the mission states as bands; empty
+// inputs still give valid pictures.
 #include <gtest/gtest.h>
 
 #include <opencv2/core.hpp>
@@ -52,6 +54,7 @@ RunReport sample_report() {
   for (int i = 0; i <= 5; ++i) {
     r.series.push_back({static_cast<double>(i), 10.0 * i, 0.1 * i, 2.0 * i});
   }
+  r.mission_states = {{0.0, "exploring"}, {120.5, "repositioning"}, {600.0, "complete"}};
   MapAccuracy a;
   a.map_voxel_m = 0.2;
   a.truth_voxel_m = 0.1;
@@ -122,6 +125,10 @@ TEST(SimReport, JsonHasEveryRequiredKeyWithTheRightType) {
   for (const char* k : {"t_s", "explored_volume_m3", "coverage", "distance_m"}) {
     EXPECT_TRUE(j.at("series")[3].at(k).is_number()) << k;
   }
+  ASSERT_TRUE(j.at("mission_states").is_array());
+  ASSERT_EQ(j.at("mission_states").size(), 3U);
+  EXPECT_DOUBLE_EQ(j.at("mission_states")[1].at("t_s").get<double>(), 120.5);
+  EXPECT_EQ(j.at("mission_states")[1].at("state").get<std::string>(), "repositioning");
   ASSERT_TRUE(j.at("map_accuracy").is_object());
   EXPECT_DOUBLE_EQ(j.at("map_accuracy").at("false_free_share").get<double>(), 0.005);
   EXPECT_DOUBLE_EQ(j.at("map_accuracy").at("surface_free_share").get<double>(), 0.01);
@@ -166,6 +173,11 @@ TEST(SimReport, JsonRoundTripKeepsEveryField) {
   EXPECT_DOUBLE_EQ(b.series[4].explored_volume_m3, 40.0);
   EXPECT_DOUBLE_EQ(b.series[4].coverage, 0.4);
   EXPECT_DOUBLE_EQ(b.series[4].distance_m, 8.0);
+  ASSERT_EQ(b.mission_states.size(), 3U);
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_DOUBLE_EQ(b.mission_states[i].t_s, r.mission_states[i].t_s) << i;
+    EXPECT_EQ(b.mission_states[i].state, r.mission_states[i].state) << i;
+  }
   EXPECT_EQ(b.extra, r.extra);
   ASSERT_TRUE(b.map_accuracy.has_value());
   EXPECT_DOUBLE_EQ(b.map_accuracy->truth_voxel_m, 0.1);
@@ -177,6 +189,19 @@ TEST(SimReport, JsonRoundTripKeepsEveryField) {
   no_map.map_accuracy.reset();
   EXPECT_FALSE(to_json(no_map).contains("map_accuracy"));
   EXPECT_FALSE(from_json(to_json(no_map)).map_accuracy.has_value());
+  // A report written before the mission states were recorded reads back
+  // without them; the key is standard, so extra cannot repeat it.
+  nlohmann::json old = to_json(r);
+  old.erase("mission_states");
+  const RunReport b_old = from_json(old);
+  EXPECT_TRUE(b_old.mission_states.empty());
+  EXPECT_FALSE(b_old.extra.contains("mission_states"));
+  RunReport repeat = r;
+  repeat.extra["mission_states"] = nlohmann::json::array();
+  EXPECT_THROW(to_json(repeat), std::invalid_argument);
+  old = to_json(r);
+  old["mission_states"][0]["state"] = 3;
+  EXPECT_THROW(from_json(old), std::runtime_error);
 }
 
 TEST(SimReport, NonFiniteNumbersAreWrittenAsNullAndReadAsNaN) {
@@ -485,6 +510,166 @@ TEST(SimReport, TopDownPictureDrawsTheLocalPlanOverTheMapAndUnderTheTrajectory) 
   EXPECT_EQ(differing, 0U);
 }
 
+TEST(SimReport, TopDownPictureDrawsTheRemovedEdgesTheReplannedRouteAndHome) {
+  const World w = small_room();
+  TopDownInputs base;
+  base.truth = &w;
+  base.trajectory = {Eigen::Vector3d(1, 5, 0), Eigen::Vector3d(10, 5, 0)};
+  base.px_per_m = 20.0;
+  TopDownInputs in = base;
+  in.removed_edges = {{Eigen::Vector3d(3, 1.5, 0), Eigen::Vector3d(8, 1.5, 0)}};
+  // Back from the trajectory's end, along it, then away from it.
+  in.replanned_route = {Eigen::Vector3d(10, 5, 0), Eigen::Vector3d(6, 5, 0),
+                        Eigen::Vector3d(6, 3, 0), Eigen::Vector3d(3, 3, 0)};
+  in.home = Eigen::Vector3d(1, 5, 0);
+
+  const TopDownLayout lb = topdown_layout(base);
+  const TopDownLayout l = topdown_layout(in);
+  EXPECT_DOUBLE_EQ(l.ui_scale, 1.0);
+  EXPECT_EQ(l.px_per_m, lb.px_per_m);
+  // Two legend rows more (route, home); the removed edges' row is always there.
+  EXPECT_EQ(l.height_px, lb.height_px + 2 * 22);
+
+  const cv::Mat img = topdown_png(in, "map_global_layer.png");
+  ASSERT_EQ(img.size(), cv::Size(l.width_px, l.height_px));
+  const auto at = [&](double x, double y, colors::Bgr colour, int du = 0, int dv = 0) {
+    const auto [u, v] = l.to_pixel(x, y);
+    return has_colour(img, u + du, v + dv, colour);
+  };
+  // Removed G_G edge: 3 px thick.
+  for (const int dv : {-1, 0, 1}) EXPECT_TRUE(at(5.5, 1.5, colors::kRemovedEdge, 0, dv)) << dv;
+  // The route: a 7 px band; where it retraces the trajectory, the trajectory
+  // stays on top with the band either side of it.
+  for (const int d : {-3, 0, 3}) {
+    EXPECT_TRUE(at(6.0, 4.0, colors::kReplannedRoute, d)) << d;
+    EXPECT_TRUE(at(4.5, 3.0, colors::kReplannedRoute, 0, d)) << d;
+  }
+  EXPECT_TRUE(at(8.0, 5.0, colors::kTrajectory));
+  EXPECT_TRUE(at(8.0, 5.0, colors::kReplannedRoute, 0, -3));
+  EXPECT_TRUE(at(8.0, 5.0, colors::kReplannedRoute, 0, 3));
+  // Home: a gold triangle over the trajectory's start, outlined in black.
+  EXPECT_TRUE(at(1.0, 5.0, colors::kHome));
+  EXPECT_TRUE(at(1.0, 5.0, colors::kHome, 0, 6));
+  EXPECT_TRUE(at(1.0, 5.0, colors::Bgr{0, 0, 0}, 0, 8));
+  // Each has its legend swatch.
+  const int legend_x0 = l.map_x0_px + l.map_width_px;
+  const cv::Mat legend = img(cv::Rect(legend_x0, 0, img.cols - legend_x0, img.rows));
+  for (const colors::Bgr colour : {colors::kRemovedEdge, colors::kReplannedRoute, colors::kHome}) {
+    EXPECT_GT(count_colour(legend, colour), 0U);
+  }
+  // Without them: the route and home colours nowhere.
+  const cv::Mat img_b = topdown_png(base, "map_no_global_layer.png");
+  EXPECT_EQ(count_colour(img_b, colors::kReplannedRoute), 0U);
+  EXPECT_EQ(count_colour(img_b, colors::kHome), 0U);
+}
+
+// Row ranges [first, last] of the text lines in `img`'s columns [u0, u1):
+// runs of rows holding a dark (text) pixel.
+std::vector<std::pair<int, int>> text_lines(const cv::Mat& img, int u0, int u1) {
+  std::vector<std::pair<int, int>> lines;
+  bool in_line = false;
+  for (int v = 0; v < img.rows; ++v) {
+    bool dark = false;
+    for (int u = u0; u < u1 && !dark; ++u) {
+      const cv::Vec3b p = img.at<cv::Vec3b>(v, u);
+      dark = p[0] < 100 && p[1] < 100 && p[2] < 100;
+    }
+    if (dark && !in_line) lines.emplace_back(v, v);
+    if (dark) lines.back().second = v;
+    in_line = dark;
+  }
+  return lines;
+}
+
+TEST(SimReport, LegendAndScaleBarGrowWithThePictureSoThatTheTextStaysReadable) {
+  // Up to kUiReferencePx of map: the base sizes.
+  TopDownInputs small;
+  small.trajectory = {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(20, 10, 0)};
+  const TopDownLayout ls = topdown_layout(small);
+  EXPECT_DOUBLE_EQ(ls.ui_scale, 1.0);
+  EXPECT_DOUBLE_EQ(ls.font_scale(), kBaseFontScale);
+  EXPECT_DOUBLE_EQ(ls.line_scale(), 1.0);
+
+  // A 400 x 300 m site asked at 10 px/m: clamped to kMaxImageSidePx, the
+  // legend grown with it. A trajectory along y = 0, then up x = 400.
+  TopDownInputs big;
+  big.trajectory = {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(400, 0, 0),
+                    Eigen::Vector3d(400, 300, 0)};
+  big.px_per_m = 10.0;
+  const TopDownLayout l = topdown_layout(big);
+  EXPECT_LE(l.width_px, kMaxImageSidePx);
+  EXPECT_LE(l.height_px, kMaxImageSidePx);
+  EXPECT_GT(l.ui_scale, 6.0);  // the picture at scale 1 is kMaxImageSidePx wide
+  EXPECT_DOUBLE_EQ(l.font_scale(), kBaseFontScale * l.ui_scale);
+  EXPECT_DOUBLE_EQ(l.line_scale(), 0.5 * l.ui_scale);
+  // The legend's column and the bottom (scale bar) grow like the text, the
+  // margins like the lines.
+  EXPECT_EQ(l.map_x0_px, static_cast<int>(std::lround(30 * l.line_scale())));
+  EXPECT_GE(l.width_px - (l.map_x0_px + l.map_width_px), static_cast<int>(230 * l.ui_scale));
+  EXPECT_GE(l.height_px - (l.map_y0_px + l.map_height_px), static_cast<int>(50 * l.ui_scale));
+
+  const cv::Mat img = topdown_png(big, "map_large_legend.png");
+  ASSERT_EQ(img.size(), cv::Size(l.width_px, l.height_px));
+  // The legend's label column: the title, 9 rows and 3 lines of text, each
+  // at least 1.5 % of the picture's height.
+  const int legend_x0 = l.map_x0_px + l.map_width_px + l.map_x0_px;
+  const int labels_u0 = legend_x0 + static_cast<int>(std::lround(34 * l.ui_scale));
+  const auto lines = text_lines(img, labels_u0, img.cols);
+  ASSERT_EQ(lines.size(), 13U);
+  for (std::size_t i = 0; i < lines.size(); ++i) {
+    const int h = lines[i].second - lines[i].first + 1;
+    EXPECT_GE(h, 0.015 * img.rows) << "line " << i << ": " << h << " px of " << img.rows;
+  }
+  EXPECT_LT(lines.back().second, l.height_px - l.map_y0_px);
+  // The same legend at scale 1 (the small picture): about 10 px text.
+  const cv::Mat img_s = topdown_png(small, "map_small_legend.png");
+  const auto lines_s =
+      text_lines(img_s, ls.map_x0_px + ls.map_width_px + ls.map_x0_px + 34, img_s.cols);
+  ASSERT_EQ(lines_s.size(), 13U);
+  EXPECT_LT(lines_s[1].second - lines_s[1].first + 1, 16);
+  // The scale bar under the map, then its label, as tall as the legend's
+  // text: the columns after the bar's first gap.
+  const int map_bottom = l.map_y0_px + l.map_height_px;
+  const cv::Mat strip =
+      img(cv::Rect(0, map_bottom + 2, l.map_x0_px + l.map_width_px, l.height_px - map_bottom - 2));
+  const auto dark_column = [&](int u) { return !text_lines(strip, u, u + 1).empty(); };
+  int label_u0 = -1;
+  bool bar_seen = false;
+  bool gap_seen = false;
+  for (int u = 0; u < strip.cols && label_u0 < 0; ++u) {
+    const bool dark = dark_column(u);
+    if (dark && gap_seen) label_u0 = u;
+    bar_seen = bar_seen || dark;
+    gap_seen = gap_seen || (bar_seen && !dark);
+  }
+  ASSERT_GE(label_u0, 0);
+  const auto label = text_lines(strip, label_u0, strip.cols);
+  ASSERT_EQ(label.size(), 1U);
+  EXPECT_GE(label.front().second - label.front().first + 1, 0.015 * img.rows);
+  // Lines grow too: the trajectory is line_scale x 2 px wide.
+  const auto [u, v] = l.to_pixel(200.0, 0.0);
+  for (const int dv : {-2, 0, 2}) {
+    EXPECT_TRUE(has_colour(img, u, v + dv, colors::kTrajectory)) << dv;
+  }
+
+  // Every optional legend row at once: the legend still fits.
+  TopDownInputs all = big;
+  all.subgraph_nodes = {Eigen::Vector3d(10, 10, 0)};
+  all.subgraph_edges = {{Eigen::Vector3d(10, 10, 0), Eigen::Vector3d(12, 10, 0)}};
+  all.frontier_nodes = {Eigen::Vector3d(12, 10, 0)};
+  all.chosen_path = {Eigen::Vector3d(10, 10, 0), Eigen::Vector3d(12, 10, 0)};
+  all.replanned_route = {Eigen::Vector3d(20, 0, 0), Eigen::Vector3d(10, 0, 0)};
+  all.home = Eigen::Vector3d(0, 0, 0);
+  all.terrain = TerrainLayer{};
+  const TopDownLayout la = topdown_layout(all);
+  EXPECT_LE(la.width_px, kMaxImageSidePx);
+  EXPECT_LE(la.height_px, kMaxImageSidePx);
+  const cv::Mat img_a = topdown_png(all, "map_large_legend_all.png");
+  const int labels_a = la.map_x0_px + la.map_width_px + la.map_x0_px +
+                       static_cast<int>(std::lround(34 * la.ui_scale));
+  EXPECT_EQ(text_lines(img_a, labels_a, img_a.cols).size(), 13U + 10U);
+}
+
 TEST(SimReport, DefaultSliceFollowsTheTrajectoryUpARamp) {
   // Two levels: a floor at z = 0 for x < 6 and a floor at z = 3 for x >= 6
   // (top faces), each with a 2 m high wall along y = 4. The robot walks on
@@ -572,6 +757,77 @@ TEST(SimReport, VolumePlotHasItsSizeTheCurveAndTheReachableLine) {
   EXPECT_GT(count_colour(img, colors::kVolumeCurve), 200U);
   EXPECT_GT(count_colour(img, colors::kCoverageCurve), 200U);
   EXPECT_GT(count_colour(img, colors::kReachableLine), 200U);
+}
+
+// Pixels of colour `c` in `img` and their mean column (-1: none).
+std::pair<std::size_t, double> colour_pixels(const cv::Mat& img, colors::Bgr c) {
+  std::size_t n = 0;
+  double sum_u = 0.0;
+  for (int v = 0; v < img.rows; ++v) {
+    for (int u = 0; u < img.cols; ++u) {
+      if (has_colour(img, u, v, c)) {
+        ++n;
+        sum_u += u;
+      }
+    }
+  }
+  return {n, n > 0 ? sum_u / static_cast<double>(n) : -1.0};
+}
+
+TEST(SimReport, VolumePlotShowsTheMissionStatesAsBandsWithAKey) {
+  std::vector<SeriesRow> rows;
+  for (int t = 0; t <= 100; t += 5) {
+    rows.push_back({static_cast<double>(t), 10.0 * t, 0.005 * t, 0.5 * t});
+  }
+  const std::vector<MissionStateEntry> states = {{0.0, "exploring"},
+                                                 {40.0, "repositioning"},
+                                                 {70.0, "returning_home"},
+                                                 {100.0, "complete"}};
+  const std::string path = temp_path("explored_volume_states.png");
+  write_explored_volume_png(rows, path, 800.0, states);
+  const cv::Mat img = cv::imread(path, cv::IMREAD_COLOR);
+  ASSERT_FALSE(img.empty());
+  EXPECT_EQ(img.cols, kVolumePlotWidthPx);
+  EXPECT_EQ(img.rows, kVolumePlotHeightPx);
+  // Bands in time order, wide as their time spans (40, 30, 30 of 100 s over
+  // a 430 px high plot), the curves drawn over them.
+  const auto exploring = colour_pixels(img, colors::mission_state_colour("exploring"));
+  const auto repositioning = colour_pixels(img, colors::mission_state_colour("repositioning"));
+  const auto home = colour_pixels(img, colors::mission_state_colour("returning_home"));
+  const auto complete = colour_pixels(img, colors::mission_state_colour("complete"));
+  EXPECT_GT(exploring.first, 60000U);
+  EXPECT_GT(repositioning.first, 45000U);
+  EXPECT_GT(home.first, 45000U);
+  EXPECT_LT(exploring.second, repositioning.second);
+  EXPECT_LT(repositioning.second, home.second);
+  // The last change at the end of the data: no band, only its key swatch.
+  EXPECT_GT(complete.first, 50U);
+  EXPECT_LT(complete.first, 400U);
+  EXPECT_GT(count_colour(img, colors::kVolumeCurve), 200U);
+  EXPECT_GT(count_colour(img, colors::kCoverageCurve), 200U);
+
+  // Without states: no bands.
+  const std::string plain = temp_path("explored_volume_no_states.png");
+  write_explored_volume_png(rows, plain, 800.0);
+  const cv::Mat img_b = cv::imread(plain, cv::IMREAD_COLOR);
+  ASSERT_FALSE(img_b.empty());
+  EXPECT_EQ(count_colour(img_b, colors::mission_state_colour("exploring")), 0U);
+
+  // One colour per known state, none of them white; other names are grey.
+  const std::vector<std::string> names = {"idle",     "running", "exploring", "repositioning",
+                                          "replanning", "returning_home", "complete", "stopped",
+                                          "local_exhausted", "aborted"};
+  std::vector<std::tuple<int, int, int>> seen;
+  for (const std::string& n : names) {
+    const colors::Bgr c = colors::mission_state_colour(n);
+    seen.emplace_back(c.b, c.g, c.r);
+    EXPECT_FALSE(c.b == 255 && c.g == 255 && c.r == 255) << n;
+  }
+  std::sort(seen.begin(), seen.end());
+  EXPECT_EQ(std::unique(seen.begin(), seen.end()), seen.end());
+  const colors::Bgr other = colors::mission_state_colour("timeout");
+  EXPECT_TRUE(other.b == colors::kOtherState.b && other.g == colors::kOtherState.g &&
+              other.r == colors::kOtherState.r);
 }
 
 TEST(SimReport, EmptySeriesStillWritesAValidVolumePlot) {

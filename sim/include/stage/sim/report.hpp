@@ -2,9 +2,9 @@
 // directory"): report.json (plain structs filled by the simulator,
 // written atomically), map_topdown.png (ground truth, explored map, global
 // graph, the explore mission's last local sub-graph, frontier nodes and
-// chosen path, trajectory, frontiers, removed edges) and explored_volume.png
-// (explored volume against time). Keys, units and the pictures' legend:
-// docs/sim_report.md.
+// chosen path, the re-planned route, home, trajectory, frontiers, removed
+// edges) and explored_volume.png (explored volume against time over the
+// mission states). Keys, units and the pictures' legend: docs/sim_report.md.
 //
 // Nothing here is real-time safe: file I/O, allocation, image drawing. Call
 // it from the simulator's report path, never from a planner/controller loop.
@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -44,6 +45,13 @@ struct EventEntry {
   std::string action;                ///< e.g. "close", "open", "rockfall"
   std::string detail;                ///< free text (region, condition)
   std::optional<double> reaction_s;  ///< change -> planner reaction [s]; empty: no reaction seen
+};
+
+/// A change of the mission state: from t_s on, the mission is in `state`
+/// (until the next entry, the last one until the end of the run).
+struct MissionStateEntry {
+  double t_s = 0.0;   ///< sim time of the change [s]
+  std::string state;  ///< e.g. "exploring", "repositioning", "complete"
 };
 
 /// One row of the time series (about every 1 s of sim time).
@@ -79,6 +87,10 @@ struct RunReport {
   std::vector<CollisionEntry> collisions;
   std::vector<EventEntry> events;
   std::vector<SeriesRow> series;
+  /// The mission state's changes in time order, the first one at the run's
+  /// first progress line (report.json "mission_states"; older reports
+  /// without the key read back empty).
+  std::vector<MissionStateEntry> mission_states;
   /// The final map against the ground truth (docs/sim_report.md "Map
   /// accuracy"); empty when the run has no map (key "map_accuracy" left out).
   std::optional<MapAccuracy> map_accuracy;
@@ -143,6 +155,13 @@ struct TopDownInputs {
   /// The path through the sub-graph to the chosen frontier node, in order
   /// (robot first); a thick polyline. Empty: not drawn, no legend row.
   std::vector<Eigen::Vector3d> chosen_path;
+  /// The explore mission's global pathway being executed (re-positioning,
+  /// re-planning, returning home), in order; a wide band under the chosen
+  /// path and the trajectory. Empty: not drawn, no legend row.
+  std::vector<Eigen::Vector3d> replanned_route;
+  /// Where the explore mission started (its return-home goal); a marker.
+  /// Empty: not drawn, no legend row.
+  std::optional<Eigen::Vector3d> home;
   /// z slice [m] of the ground truth and the explored map that is drawn.
   /// Default: a slice that follows the trajectory: at each place from
   /// kSliceLowM to kSliceHighM above the z of the nearest trajectory point
@@ -159,6 +178,19 @@ struct TopDownInputs {
 
 /// Largest side of the top-down picture [px].
 inline constexpr int kMaxImageSidePx = 4096;
+/// Up to this larger side [px] of the top-down picture as laid out at scale
+/// 1, text, legend, margins and line widths have their base size; beyond,
+/// they grow in proportion (TopDownLayout::ui_scale), so that the legend's
+/// capitals stay about 1.5 % of the larger side (about 10 px at scale 1).
+inline constexpr int kUiReferencePx = 640;
+/// Text size of the pictures at scale 1 (OpenCV's Hershey simplex font).
+inline constexpr double kBaseFontScale = 0.45;
+/// Factor of line widths, marker sizes and the margins for a text factor
+/// `ui_scale`: max(1, ui_scale / 2) (a map line as wide as the text strokes
+/// would hide the map; white space needs no more).
+inline constexpr double line_scale_for(double ui_scale) noexcept {
+  return ui_scale > 2.0 ? 0.5 * ui_scale : 1.0;
+}
 /// Default slice above the trajectory [m] and the cell size it follows on [m].
 inline constexpr double kSliceLowM = 0.25;
 inline constexpr double kSliceHighM = 1.25;
@@ -182,6 +214,14 @@ struct TopDownLayout {
   double z_min_m = 0.0;  ///< the slice drawn (follows_trajectory: its envelope)
   double z_max_m = 0.0;
   bool follows_trajectory = false;  ///< the default slice relative to the trajectory
+  /// Size factor of the text, the legend's rows and swatches and the scale
+  /// bar: 1 for pictures up to kUiReferencePx at scale 1, else their larger
+  /// side then / kUiReferencePx (at most what lets the legend fit in
+  /// kMaxImageSidePx). Line widths, markers and margins grow by line_scale().
+  double ui_scale = 1.0;
+  /// Text size of the legend and the scale bar (kBaseFontScale x ui_scale).
+  double font_scale() const noexcept { return kBaseFontScale * ui_scale; }
+  double line_scale() const noexcept { return line_scale_for(ui_scale); }
   /// Pixel of a world point (x, y), rounded.
   std::pair<int, int> to_pixel(double x_m, double y_m) const noexcept;
 };
@@ -203,7 +243,9 @@ inline constexpr Bgr kSubGraphEdge{130, 175, 205};     ///< local sub-graph edge
 inline constexpr Bgr kSubGraphNode{30, 80, 130};       ///< local sub-graph nodes (brown dots)
 inline constexpr Bgr kFrontierNode{0, 190, 0};         ///< frontier nodes (green discs, black ring)
 inline constexpr Bgr kChosenPath{0, 70, 255};          ///< path to the chosen node (orange-red, 4 px)
-inline constexpr Bgr kRemovedEdge{0, 0, 230};          ///< removed edges (red, 2 px)
+inline constexpr Bgr kRemovedEdge{0, 0, 180};          ///< removed G_G edges (dark red, 3 px)
+inline constexpr Bgr kReplannedRoute{160, 160, 0};     ///< re-planned route (teal, 7 px band)
+inline constexpr Bgr kHome{0, 215, 255};               ///< home (gold triangle, black outline)
 inline constexpr Bgr kTrajectory{200, 0, 200};         ///< trajectory (magenta, 2 px)
 inline constexpr Bgr kWaypoint{0, 140, 255};           ///< route waypoints (orange circles)
 inline constexpr Bgr kFrontier{0, 200, 230};           ///< frontiers (yellow dots)
@@ -211,17 +253,25 @@ inline constexpr Bgr kCollision{0, 0, 0};              ///< collisions (black cr
 inline constexpr Bgr kVolumeCurve{180, 80, 0};         ///< explored volume (blue)
 inline constexpr Bgr kCoverageCurve{0, 150, 0};        ///< covered reachable volume (green)
 inline constexpr Bgr kReachableLine{0, 0, 200};        ///< reachable volume (red, dashed)
+/// Background band of a mission state on explored_volume.png (light, so the
+/// curves and the grid stay visible): idle, running, exploring,
+/// repositioning, replanning, returning_home, complete, stopped,
+/// local_exhausted each have their own; any other name (hil's final line
+/// carries the run's outcome, e.g. "timeout") is kOtherState.
+Bgr mission_state_colour(std::string_view state) noexcept;
+inline constexpr Bgr kOtherState{215, 215, 215};       ///< unknown mission state (grey)
 }  // namespace colors
 
 /// Draws and writes map_topdown.png (PNG via OpenCV, atomically). Ground
 /// truth occupied voxels in the z slice in dark grey, explored free space
 /// light blue, explored occupied darker blue, graph edges thin green,
-/// removed edges red, the local sub-graph (thin tan edges, brown node
-/// dots), frontiers yellow dots, frontier nodes green discs, the chosen path
-/// orange-red (thick), trajectory magenta polyline, route waypoints
+/// removed G_G edges dark red, the local sub-graph (thin tan edges, brown
+/// node dots), frontiers yellow dots, frontier nodes green discs, the
+/// re-planned route a wide teal band, the chosen path orange-red (thick),
+/// trajectory magenta polyline, home a gold triangle, route waypoints
 /// orange circles, collisions black crosses (in this drawing order, after
-/// the map layers), a legend and a scale bar. Throws std::runtime_error
-/// naming the path when writing fails.
+/// the map layers), a legend and a scale bar (sized by the layout's
+/// ui_scale). Throws std::runtime_error naming the path when writing fails.
 void write_map_topdown_png(const TopDownInputs& in, const std::string& path);
 
 /// Writes a class image (TerrainClass values, width x height, row-major) as a
@@ -238,10 +288,14 @@ inline constexpr int kVolumePlotHeightPx = 540;
 /// Draws and writes explored_volume.png: explored volume [m^3] against sim
 /// time [s] with axes and tick labels, the covered reachable volume
 /// (coverage x reachable, right axis in % of the reachable volume), a dashed
-/// line at the reachable volume and the final coverage in the title. An
-/// empty series still gives a valid picture (axes, "no samples"). Throws
+/// line at the reachable volume and the final coverage in the title. The
+/// mission states (time order) are background bands, each from its change
+/// to the next one (the last to the end of the series), one colour per state
+/// (colors::mission_state_colour) with a key of the states seen. An empty
+/// series still gives a valid picture (axes, "no samples"). Throws
 /// std::runtime_error naming the path when writing fails.
 void write_explored_volume_png(const std::vector<SeriesRow>& series, const std::string& path,
-                               double reachable_volume_m3);
+                               double reachable_volume_m3,
+                               const std::vector<MissionStateEntry>& mission_states = {});
 
 }  // namespace stage::sim

@@ -254,8 +254,10 @@ class LocalExplorer {
   }
   static constexpr std::size_t kMaxRemovedEdges = 4096;
   const GlobalCandidates& candidates() const noexcept { return candidates_; }
-  /// Where the mission started (home); valid after the first update().
+  /// Where the mission started (home); valid after the first update()
+  /// (has_home()).
   const Eigen::Vector3d& home() const noexcept { return home_; }
+  bool has_home() const noexcept { return have_home_; }
   const ExploreCounters& counters() const noexcept { return counters_; }
   const StepLatencies& latencies() const noexcept { return latency_; }
   const IterationView& last_iteration() const noexcept { return view_; }
