@@ -793,17 +793,25 @@ void LocalExplorer::follow_route(core::Time now, const RobotPose& robot, const P
     const double horizon = space.visibility_m();
     if (check.traversable && horizon > len) {
       // Farther along the pathway, as far as the point cloud sees: an
-      // obstacle now mapped on it (a door that closed, a rockfall) is found
-      // before the segment reaches it. Only occupied space (and, legged, a
-      // step) counts there: unknown space ahead is not yet a change.
+      // obstacle now mapped across it (a door that closed, a rockfall) is
+      // found before the segment reaches it. There the pathway's centre
+      // line is ray cast for occupied voxels only (WorldModel::cast_ray):
+      // unknown space ahead is not yet a change, and a wall that the sphere
+      // of a merged G_G edge grazes is not across the way.
       const std::size_t n_far = route_.segment(robot_node_, horizon, check_pts_);
-      const SegmentCheck far = evaluate_segment_traversability(
-          world, robot_node_, {check_pts_.data() + 1, n_far > 0 ? n_far - 1 : 0},
-          std::numeric_limits<double>::infinity(), planar() ? &legged : nullptr);
-      if (!far.traversable && n_far > 0) {
-        check = far;
+      for (std::size_t i = 1; i < n_far; ++i) {
+        const Eigen::Vector3d d = check_pts_[i] - check_pts_[i - 1];
+        const double l = d.norm();
+        if (l < 1e-9) continue;
+        const map::RayHit hit = world.cast_ray(check_pts_[i - 1], d / l, l, false);
+        if (hit.kind != map::RayHit::Kind::kOccupied) continue;
+        check.traversable = false;
+        check.blocked_at = hit.voxel_center;
+        check.distance_m = (hit.voxel_center - robot_node_).norm();
+        check.leg = static_cast<std::uint32_t>(i - 1);
         end = check_pts_[n_far - 1];
         checked_m = horizon;
+        break;
       }
     }
     if (!check.traversable) {
@@ -830,19 +838,19 @@ void LocalExplorer::follow_route(core::Time now, const RobotPose& robot, const P
         }
       }
       // RemovePathWay + UpdateGraph: every G_G edge through the blocked
-      // zone that the current map no longer passes leaves G_G (the
-      // pathway's blocked edge, and the others the change cuts, so that no
-      // other pathway runs into it); within the lidar's blind zone around
-      // the robot only occupied space fails an edge. Should none fail (the
-      // blockage lies on the leg from the robot to the pathway), the edges
-      // at the blocked point go. Then EvaluateGlobalPathways and RePlan on
-      // the updated graph.
-      const double blind = options_.steps.connections.robot_blind_zone_m;
+      // zone that the robot sphere can no longer sweep for occupied voxels
+      // in the current map leaves G_G (the pathway's blocked edge, and the
+      // others the change cuts, so that no other pathway runs into it; a
+      // legged robot's edges are swept at the body height of legged_check,
+      // above what the legs step over). Unknown space does not remove an
+      // edge: it is no change of the scene. Should none fail (the blockage
+      // lies on the leg from the robot to the pathway), the edges at the
+      // blocked point go. Then EvaluateGlobalPathways and RePlan on the
+      // updated graph.
+      const Eigen::Vector3d lift(0.0, 0.0, planar() ? legged.clearance_m - SubGraphBuilder::legged_clearance_m(world)
+                                                    : 0.0);
       const auto edge_ok = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-        if ((a - robot_node_).norm() <= blind || (b - robot_node_).norm() <= blind) return world.segment_clear(a, b);
-        if (!planar()) return world.segment_free(a, b);
-        const std::array<Eigen::Vector3d, 1> to{b};
-        return evaluate_segment_traversability(world, a, to, 0.0, &legged).traversable;
+        return world.segment_clear(a + lift, b + lift);
       };
       const Eigen::Vector3d zone = Eigen::Vector3d::Constant(o.blocked_zone_m);
       std::size_t written = 0;

@@ -7,6 +7,7 @@
 // has nothing free behind the walls.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -234,12 +235,14 @@ TEST(LockstepGlobal, TheClosedDoorIsFoundBeforeItAndTheRobotComesHomeByTheLoop) 
   ASSERT_EQ(r.report.events.size(), 1U);  // the door closed
   const double closed_at = r.report.events[0].t_s;
   const auto& x = r.report.extra["explore"];
-  // The door's slab is at x = 12 .. 12.4 m.
+  // The door's slab is at x = 12 .. 12.4 m, |y| < 1 m (the side corridor
+  // enters the room at y < -1.6 m).
   bool removed_at_door = false;
   for (const auto& e : x["events"]) {
     if (e["kind"] != "pathway_removed" || e["t_s"].get<double>() < closed_at) continue;
     const double bx = e["at"][0].get<double>();
-    if (bx > 11.0 && bx < 13.4) {
+    const double by = e["at"][1].get<double>();
+    if (bx > 11.0 && bx < 13.4 && std::abs(by) < 1.2) {
       removed_at_door = true;
       EXPECT_GE(e["distance_m"].get<double>(), 1.0) << e.dump();
       EXPECT_GT(e["edges_removed"].get<int>(), 0);

@@ -75,8 +75,9 @@ struct RepositioningOptions {
   double home_tolerance_m = 0.5;
   /// The robot and home attach to global nodes within this [m].
   double attach_radius_m = 3.0;
-  /// RemovePathWay / UpdateGraph: every G_G edge through the cube of this
-  /// half side around the blockage is removed [m].
+  /// RemovePathWay / UpdateGraph: the G_G edges through the cube of this
+  /// half side around the blockage are re-checked, and removed when
+  /// occupied space now cuts them [m].
   double blocked_zone_m = 1.5;
   /// O_ss: width and height margin of the oriented box [m], and its reach
   /// behind the robot and beyond the segment's end [m].
