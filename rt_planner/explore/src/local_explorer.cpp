@@ -97,6 +97,8 @@ LocalExplorer::LocalExplorer(const ExploreMissionOptions& options, const RobotBo
       last_sweep_(options.steps.planning_space.max_points),
       visited_(options.max_visited),
       oss_builder_(oss_options(options), options.max_nodes),
+      oss_graph_(capacity_of(options)),
+      oss_paths_(options.max_nodes),
       candidates_(options.global.max_nodes, options.repositioning.max_candidates),
       global_paths_(options.global.max_nodes),
       scored_(options.repositioning.max_candidates),
@@ -820,16 +822,18 @@ void LocalExplorer::follow_route(core::Time now, const RobotPose& robot, const P
       // OrientedSamplingSpace, SampleNodes, FindAlternativeSegment, towards
       // the end of what was checked.
       const PlanningSpace oss = oriented_sampling_space(robot.position, end, space, o);
-      (void)oss_builder_.sample_nodes(oss, world, body_, rng_, graph_);
-      (void)oss_builder_.form_connections(graph_, world, body_);
-      paths_.run(graph_, 0);
-      const graph::NodeId alt = find_alternative_segment(graph_, paths_, end, o.alternative_tolerance_m);
+      // In a graph of its own: this iteration's sub-graph, its paths and
+      // frontier nodes stay what sub_graph() and the pictures show.
+      (void)oss_builder_.sample_nodes(oss, world, body_, rng_, oss_graph_);
+      (void)oss_builder_.form_connections(oss_graph_, world, body_);
+      oss_paths_.run(oss_graph_, 0);
+      const graph::NodeId alt = find_alternative_segment(oss_graph_, oss_paths_, end, o.alternative_tolerance_m);
       if (alt != graph::kNoNode) {
         ++counters_.alternatives_found;
-        const std::size_t m = path_positions(graph_, paths_, alt, path_ids_, path_);
-        emit(now, GlobalEventKind::kAlternative, robot, graph_.position(alt), paths_.distance(alt));
+        const std::size_t m = path_positions(oss_graph_, oss_paths_, alt, gpath_ids_, gpath_);
+        emit(now, GlobalEventKind::kAlternative, robot, oss_graph_.position(alt), oss_paths_.distance(alt));
         const std::size_t rejoin = route_.index_at(robot_node_, checked_m);
-        if (m >= 2 && route_.splice({path_.data(), m}, rejoin)) {
+        if (m >= 2 && route_.splice({gpath_.data(), m}, rejoin)) {
           enter_replanning(robot);
           n = route_.segment(robot_node_, len, seg_pts_);
           n = refine_end(n, robot, world, terrain);

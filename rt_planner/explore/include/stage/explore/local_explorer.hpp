@@ -353,6 +353,8 @@ class LocalExplorer {
   StopReason stop_reason_ = StopReason::kNone;
   // The global planner.
   SubGraphBuilder oss_builder_;  ///< SampleNodes in O_ss (repositioning.oss_samples draws)
+  graph::Graph oss_graph_;       ///< the graph sampled in O_ss
+  graph::ShortestPaths oss_paths_;
   GlobalCandidates candidates_;
   graph::ShortestPaths global_paths_;
   std::vector<ScoredPathway> scored_;
