@@ -322,18 +322,21 @@ TEST(AssembledThreads, LidarRxFwRxTheControllerAndDepthAllocateNothingFromStartT
   robot.connect(parts);
 
   // Every packet of the capture through lidar_rx, at least three seconds
-  // of control (150 commands at 50 Hz) with the NMPC tracking the segment,
-  // and 30 depth frames classified with the base poses.
+  // of control (150 commands at 50 Hz, more than 100 of them NMPC solves: a
+  // starved machine may send hold commands in between) with the NMPC tracking
+  // the segment, and 30 depth frames classified with the base poses.
   const auto* rx = parts.lidar->receiver();
   const bool done = robot.run_until(
       [&] {
         return rx->stats().data_packets >= robot.packets_total() &&
                robot.base().firmware().counters().commands_accepted >= 150 && robot.base().commanded_speed() > 0.3 &&
+               parts.controller->run_stats().counters.solves > 100 &&
                parts.depth->pipeline()->counters().processed >= 30;
       },
       core::from_seconds(60));
   EXPECT_TRUE(done) << "packets " << rx->stats().data_packets << "/" << robot.packets_total() << ", commands "
-                    << robot.base().firmware().counters().commands_accepted;
+                    << robot.base().firmware().counters().commands_accepted << ", solves "
+                    << parts.controller->run_stats().counters.solves;
   a.request_stop();
   ASSERT_TRUE(robot.run_until([&] { return runner.returned(); }, core::from_seconds(20)));
   EXPECT_EQ(runner.join(), 0);
