@@ -365,6 +365,7 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
                            {"last_transition", std::string(control::to_string(last_reason))},
                            {"ticks", lc.ticks},
                            {"solves", lc.solves},
+                           {"reversal_brakes", lc.reversal_brakes},
                            {"solver_failures", lc.solver_failures},
                            {"segments_loaded", lc.segments_loaded}};
   const auto& bc = plant.base().counters();

@@ -216,7 +216,7 @@ void ControllerComponent::join() noexcept {
      << " solver_failures=" << c.solver_failures << " deadline_misses=" << c.deadline_misses
      << " overruns=" << c.overruns << " late_starts=" << c.late_starts
      << " segments_loaded=" << c.segments_loaded
-     << " segments_rejected=" << c.segments_rejected
+     << " segments_rejected=" << c.segments_rejected << " reversal_brakes=" << c.reversal_brakes
      << " supervisor_mode=" << control::to_string(loop_->supervisor().mode())
      << " frames_sent=" << tx_counters_.frames_sent.load()
      << " send_failures=" << tx_counters_.send_failures.load()

@@ -57,6 +57,7 @@ std::string to_json(const RunStatsReport& r) {
       {"present", r.controller_present},
       {"ticks", c.counters.ticks},
       {"solves", c.counters.solves},
+      {"reversal_brakes", c.counters.reversal_brakes},
       {"solver_failures", c.counters.solver_failures},
       {"segments_loaded", c.counters.segments_loaded},
       {"segments_rejected", c.counters.segments_rejected},

@@ -1,6 +1,7 @@
 // Controller loop tick: see controller_loop.hpp.
 #include "stage/control/controller_loop.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace stage::control {
@@ -41,7 +42,7 @@ void ControllerLoop::solve_with(Tracker& tracker, const RobotState& s, TickOutpu
     if constexpr (Tracker::NX == 3) return *legged_ref_;
     else return *aerial_ref_;
   }();
-  if (!tracker.build_reference(path_, x0, ref, out.cross_track_m)) return;
+  if (!tracker.build_reference(path_, x0, ref, out.cross_track_m, std::hypot(last.vx_mps, last.vy_mps))) return;
   out.progress_m = path_.progress_m();
   const Eigen::Vector3d p(s.x_m, s.y_m, s.z_m);
   const double tol = config_.path.goal_tolerance_m;
@@ -70,6 +71,32 @@ void ControllerLoop::solve_with(Tracker& tracker, const RobotState& s, TickOutpu
   c.yaw_rate_radps = u0(kNu - 1);
 }
 
+bool ControllerLoop::reverses(const RobotState& s) const noexcept {
+  const VelocityCommand& v = supervisor_.last_command();
+  const double c = std::cos(s.yaw_rad), sn = std::sin(s.yaw_rad);
+  const Eigen::Vector3d world(c * v.vx_mps - sn * v.vy_mps, sn * v.vx_mps + c * v.vy_mps,
+                              config_.robot_type == RobotType::kLegged ? 0.0 : v.vz_mps);
+  if (!world.allFinite() || world.norm() <= kReversalSpeedMps) return false;
+  // The path's first stretch (a segment starts where the robot was when the
+  // planner made it).
+  Eigen::Vector3d d = path_.point_at(std::min(path_.length_m(), 0.3)) - path_.point_at(0.0);
+  if (config_.robot_type == RobotType::kLegged) d.z() = 0.0;
+  return d.norm() > 1e-6 && d.dot(world) < 0.0;
+}
+
+VelocityCommand ControllerLoop::brake() const noexcept {
+  VelocityCommand c = supervisor_.last_command();
+  const double v = std::sqrt(c.vx_mps * c.vx_mps + c.vy_mps * c.vy_mps + c.vz_mps * c.vz_mps);
+  const double dt = stage::core::to_seconds(period_);
+  const double scale = v > 0.0 ? std::max(0.0, v - config_.supervisor.decel_mps2 * dt) / v : 0.0;
+  c.vx_mps *= scale;
+  c.vy_mps *= scale;
+  c.vz_mps *= scale;
+  const double w = std::abs(c.yaw_rate_radps);
+  c.yaw_rate_radps = std::copysign(std::max(0.0, w - config_.supervisor.yaw_decel_radps2 * dt), c.yaw_rate_radps);
+  return c;
+}
+
 TickOutput ControllerLoop::tick(Time now, const LoopInputs& in) noexcept {
   bump(counters_.ticks);
   TickOutput out;
@@ -81,10 +108,20 @@ TickOutput ControllerLoop::tick(Time now, const LoopInputs& in) noexcept {
     segment_valid_ = path_.set_path(*in.segment, config_.robot_type == RobotType::kLegged);
     if (segment_valid_) bump(counters_.segments_loaded);
     else bump(counters_.segments_rejected);
+    braking_ = false;
+    const RobotState& s = in.state;
+    if (segment_valid_ && in.has_state && supervisor_.mode() == SupervisorMode::kTracking && reverses(s)) {
+      braking_ = true;
+      bump(counters_.reversal_brakes);
+    }
   }
   const RobotState& s = in.state;
   const bool state_ok = in.has_state && std::isfinite(s.x_m) && std::isfinite(s.y_m) &&
                         std::isfinite(s.z_m) && std::isfinite(s.yaw_rad);
+  if (braking_) {
+    const VelocityCommand& v = supervisor_.last_command();
+    braking_ = std::sqrt(v.vx_mps * v.vx_mps + v.vy_mps * v.vy_mps + v.vz_mps * v.vz_mps) > kReversalSpeedMps;
+  }
   if (in.has_state && !state_ok) bump(counters_.bad_states);
 
   SupervisorInputs si;
@@ -97,8 +134,10 @@ TickOutput ControllerLoop::tick(Time now, const LoopInputs& in) noexcept {
 
   requested_ = VelocityCommand{};
   bool solved = false;
-  if (si.has_segment && state_ok && !segment_complete_ && !in.shutdown &&
-      supervisor_.mode() != SupervisorMode::kEstop) {
+  if (braking_ && si.has_segment && state_ok && !in.shutdown) {
+    requested_ = brake();  // along its own velocity, then the NMPC from near rest
+  } else if (si.has_segment && state_ok && !segment_complete_ && !in.shutdown &&
+             supervisor_.mode() != SupervisorMode::kEstop) {
     if (legged_) solve_with(*legged_, s, out);
     else solve_with(*aerial_, s, out);
     solved = out.solved;
@@ -135,6 +174,7 @@ LoopCounters ControllerLoop::counters() const noexcept {
   c.deadline_misses = counters_.deadline_misses.load(r);
   c.overruns = counters_.overruns.load(r);
   c.late_starts = counters_.late_starts.load(r);
+  c.reversal_brakes = counters_.reversal_brakes.load(r);
   return c;
 }
 

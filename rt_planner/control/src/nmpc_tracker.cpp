@@ -2,6 +2,7 @@
 #include "stage/control/nmpc_tracker.hpp"
 
 #include <algorithm>
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -44,6 +45,7 @@ NmpcTracker<Model, NMAX>::NmpcTracker(const ControlConfig& c) {
   rate_per_s.setConstant(l.a_max_mps2);
   rate_per_s(NU - 1) = l.yaw_acc_max_radps2;
   r0_ = rate_per_s * period_s;
+  a_max_mps2_ = l.a_max_mps2;
   r_ = rate_per_s * dt_;
   for (auto& u : u_bar_) u.setZero();
   for (auto& x : x_bar_) x.setZero();
@@ -212,8 +214,8 @@ NmpcSolveInfo NmpcTracker<Model, NMAX>::solve(const State& x0, const Input& u_pr
 }
 
 template <class Model, int NMAX>
-bool NmpcTracker<Model, NMAX>::build_reference(PathReference& path, const State& x0,
-                                               Reference& ref, double& cross_track_m) const noexcept {
+bool NmpcTracker<Model, NMAX>::build_reference(PathReference& path, const State& x0, Reference& ref,
+                                               double& cross_track_m, double speed_mps) const noexcept {
   cross_track_m = 0.0;
   if (!path.valid() || !x0.allFinite()) return false;
   constexpr int kYaw = Model::kYawIndex;
@@ -221,13 +223,24 @@ bool NmpcTracker<Model, NMAX>::build_reference(PathReference& path, const State&
   double s = path.project(p0, cross_track_m);
   const double len = path.length_m();
   double yaw_prev = x0(kYaw);
+  // The heading turns towards the path's no faster than the base can while
+  // it keeps its track (see the header): at speed v a turn rate w takes
+  // v x w of body-frame acceleration to hold the velocity's direction; the
+  // reference spends at most half of a_max_mps2 on it.
+  const double v = std::isfinite(speed_mps) ? std::abs(speed_mps) : 0.0;
+  const double yaw_rate_max = u_hi_(NU - 1);
+  const double turn_rate = v > 1e-6 ? std::min(yaw_rate_max, 0.5 * a_max_mps2_ / v) : yaw_rate_max;
+  const double max_turn = turn_rate * dt_;
   auto fill = [&](int k, double sk) {
     const Eigen::Vector3d p = path.point_at(sk);
     State& xr = ref.x[k];
     for (int d = 0; d < Model::kPositionDims; ++d) xr(d) = p(d);
-    double yaw = yaw_prev;
-    if (path.yaw_at(sk, yaw)) yaw = yaw_prev + wrap_angle(yaw - yaw_prev);
-    else yaw = yaw_prev;
+    double yaw = yaw_prev;  // k = 0: x0's own heading, where the turn starts
+    if (k > 0 && path.yaw_at(sk, yaw)) {
+      yaw = yaw_prev + std::clamp(wrap_angle(yaw - yaw_prev), -max_turn, max_turn);
+    } else {
+      yaw = yaw_prev;
+    }
     xr(kYaw) = yaw;
     yaw_prev = yaw;
   };

@@ -7,6 +7,14 @@
 // it, build the horizon reference, shift the warm start by one period, run
 // the NMPC, then the supervisor, whose output is the command and the next
 // tick's "last applied input".
+// Reversal brake (docs/control.md, "Reversals"): a new segment whose first
+// stretch points more than 90 degrees away from the way the base is moving
+// (faster than kReversalSpeedMps) is not tracked at once. The base first
+// brakes along its own velocity at the supervisor's decel_mps2, so it stops
+// on the way it was cleared to go, and the NMPC takes over once it is
+// slower than kReversalSpeedMps. Tracked at speed, the NMPC turns the body
+// round while it brakes and sweeps it sideways through the turn (0.35 m in
+// the closed-loop test), past the planner's margin.
 // Real-time safety: tick(), record_timing() and the accessors are noexcept,
 // allocation-free and real-time safe; the constructor allocates the trackers
 // (hundreds of kB) and may throw on a bad config.
@@ -63,10 +71,14 @@ struct LoopCounters {
   std::uint64_t deadline_misses = 0;     ///< finished after scheduled + period
   std::uint64_t overruns = 0;            ///< compute took longer than the period
   std::uint64_t late_starts = 0;         ///< started a whole period or more late
+  std::uint64_t reversal_brakes = 0;     ///< new segments braked for before tracking (reversals)
 };
 
 class ControllerLoop {
  public:
+  /// Below this speed a new segment is tracked at once, whatever its direction.
+  static constexpr double kReversalSpeedMps = 0.1;
+
   explicit ControllerLoop(const ControlConfig& config);
   ~ControllerLoop();
   ControllerLoop(const ControllerLoop&) = delete;
@@ -92,6 +104,12 @@ class ControllerLoop {
  private:
   template <class Tracker>
   void solve_with(Tracker& tracker, const RobotState& s, TickOutput& out) noexcept;
+  /// Does the loaded path's first 0.3 m point more than 90 degrees away from
+  /// the last command's velocity (in the world, at heading s.yaw_rad), and
+  /// is that faster than kReversalSpeedMps?
+  bool reverses(const RobotState& s) const noexcept;
+  /// The last command braked along its own direction for one period.
+  VelocityCommand brake() const noexcept;
 
   ControlConfig config_;
   Duration period_;
@@ -106,12 +124,13 @@ class ControllerLoop {
   bool segment_complete_ = false;
   std::uint32_t segment_id_ = 0;
   bool solved_last_ = false;
+  bool braking_ = false;  // reversal brake (see the file comment)
   VelocityCommand requested_{};
   // Single-writer counters (the controller thread), readable from any thread.
   struct AtomicCounters {
     std::atomic<std::uint64_t> ticks{0}, solves{0}, solver_failures{0}, qp_not_converged{0},
         segments_loaded{0}, segments_rejected{0}, bad_states{0}, deadline_misses{0}, overruns{0},
-        late_starts{0};
+        late_starts{0}, reversal_brakes{0};
   };
   static void bump(std::atomic<std::uint64_t>& c) noexcept {
     c.store(c.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);

@@ -79,9 +79,15 @@ class NmpcTracker {
 
   /// Builds the horizon reference from the path: starts at the projection of
   /// x0, advances along the path with the speed profile, heading from the path
-  /// (yaw unwrapped around x0's yaw). Returns false when the path is empty.
-  bool build_reference(PathReference& path, const State& x0, Reference& ref,
-                       double& cross_track_m) const noexcept;
+  /// (yaw unwrapped around x0's yaw). From x0's heading the reference heading
+  /// turns towards the path's at most at min(yaw_rate_max_radps,
+  /// 0.5 x a_max_mps2 / v), v = `speed_mps` (the last command's horizontal
+  /// speed): turning at w while moving at v takes v x w of body-frame
+  /// acceleration to hold the velocity's direction, and half the budget is
+  /// left for that, so the body is not swept sideways through a turn taken
+  /// at speed. Returns false when the path is empty.
+  bool build_reference(PathReference& path, const State& x0, Reference& ref, double& cross_track_m,
+                       double speed_mps = 0.0) const noexcept;
 
   /// The cost of an input trajectory (the objective the solver minimises).
   double cost(const State& x0, const Input& u_prev, const Reference& ref,
@@ -111,6 +117,7 @@ class NmpcTracker {
   QpSettings qp_settings_{};
   State q_, qf_;
   Input r_weight_, rd_weight_, u_lo_, u_hi_, r0_, r_;
+  double a_max_mps2_ = 1.0;  // ControlLimits::a_max_mps2: the heading reference's turn rate
   bool warm_ = false;
   InputTrajectory u_bar_{}, u_try_{};
   StateTrajectory x_bar_{}, x_try_{};
