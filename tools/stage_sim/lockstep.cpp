@@ -422,6 +422,8 @@ RunResult run_lockstep(const Scenario& sc, const RunOptions& options, std::ostre
                                          {"global_merged", v.global.merged},
                                          {"global_overlap_nodes", v.global.overlap_nodes},
                                          {"global_collision_checks", v.global.collision_checks},
+                                         {"global_merged_checks", v.global.merged_checks},
+                                         {"global_merged_rejected", v.global.merged_rejected},
                                          {"global_edges_added", v.global.edges_added},
                                          {"reachable_frontier_nodes", v.candidate.reachable},
                                          {"in_view", v.candidate.in_view},

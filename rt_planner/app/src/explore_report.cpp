@@ -70,6 +70,7 @@ nlohmann::ordered_json to_json(const ExploreSnapshot& s) {
           {"global_nodes", s.global_nodes},
           {"global_edges", s.global_edges},
           {"global_collision_checks", e.global_collision_checks},
+          {"global_merged_rejected", e.global_merged_rejected},
           {"global_nodes_dropped", e.global_nodes_dropped},
           {"global_edges_dropped", e.global_edges_dropped},
           {"global_plans", e.global_plans},

@@ -87,6 +87,7 @@ GlobalGraph::GlobalGraph(const GlobalGraphOptions& options, std::uint32_t max_su
       hash_(options.max_nodes, 0),
       seen_(options.max_nodes, 0),
       ids_(max_sub_graph_nodes, graph::kNoNode),
+      moved_(max_sub_graph_nodes, 0),
       previous_ids_(max_sub_graph_nodes, graph::kNoNode),
       previous_positions_(max_sub_graph_nodes, Eigen::Vector3d::Zero()),
       previous_hash_(max_sub_graph_nodes, 0),
@@ -128,17 +129,19 @@ bool GlobalGraph::add_edge(graph::NodeId a, graph::NodeId b) noexcept {
   return true;
 }
 
-void GlobalGraph::insert_nodes_and_edges(const graph::Graph& sub, GlobalUpdate& u) noexcept {
+void GlobalGraph::insert_nodes(const graph::Graph& sub, GlobalUpdate& u) noexcept {
   const std::uint32_t total = sub.node_count();
   sub_count_ = std::min(total, max_sub_nodes_);
   u.nodes_dropped += total - sub_count_;
   for (graph::NodeId k = 0; k < sub_count_; ++k) {
     const Eigen::Vector3d& p = sub.position(k);
     graph::NodeId g = graph::kNoNode;
+    bool moved = false;
     if (p.allFinite()) {
       g = nearest(p, options_.merge_distance_m);
       if (g != graph::kNoNode) {
         ++u.merged;
+        moved = (graph_.position(g) - p).squaredNorm() > 1e-12;
       } else if ((g = graph_.add_node(p)) != graph::kNoNode) {
         hash_.insert(g, p);
         ++u.inserted;
@@ -146,23 +149,7 @@ void GlobalGraph::insert_nodes_and_edges(const graph::Graph& sub, GlobalUpdate& 
     }
     if (g == graph::kNoNode) ++u.nodes_dropped;
     ids_[k] = g;
-  }
-  // Each undirected edge once, from its lower sub-graph id.
-  for (graph::NodeId k = 0; k < total; ++k) {
-    for (const graph::Edge& e : sub.neighbours(k)) {
-      if (e.to <= k) continue;
-      const graph::NodeId a = k < sub_count_ ? ids_[k] : graph::kNoNode;
-      const graph::NodeId b = e.to < sub_count_ ? ids_[e.to] : graph::kNoNode;
-      if (a == graph::kNoNode || b == graph::kNoNode) {
-        ++u.edges_dropped;
-      } else if (a == b) {
-        continue;  // both ends merged into one global node
-      } else if (graph_.has_edge(a, b) || add_edge(a, b)) {
-        ++u.edges_reused;
-      } else {
-        ++u.edges_dropped;
-      }
-    }
+    moved_[k] = moved ? 1 : 0;
   }
 }
 

@@ -350,10 +350,11 @@ void LocalExplorer::iterate(core::Time now, const RobotPose& robot, std::span<co
   // UpdateGlobalGraph: S_G^i into G_G, collision checks on the overlap with
   // the previous sub-graph only (Algorithm 2).
   t = Clock::now();
-  view_.global = global_.insert_sub_graph(graph_, space, [&world](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-    return world.segment_free(a, b);
-  });
-  counters_.global_collision_checks += view_.global.collision_checks;
+  view_.global = global_.insert_sub_graph(
+      graph_, space, [&world](const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return world.segment_free(a, b); },
+      [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return edge_uncut(world, a, b); });
+  counters_.global_collision_checks += view_.global.collision_checks + view_.global.merged_checks;
+  counters_.global_merged_rejected += view_.global.merged_rejected;
   counters_.global_nodes_dropped += view_.global.nodes_dropped;
   counters_.global_edges_dropped += view_.global.edges_dropped;
   latency_.global.record(since(t));
@@ -844,18 +845,16 @@ void LocalExplorer::follow_route(core::Time now, const RobotPose& robot, const P
       // RemovePathWay + UpdateGraph: every G_G edge through the blocked
       // zone that the robot sphere can no longer sweep for occupied voxels
       // in the current map leaves G_G (the pathway's blocked edge, and the
-      // others the change cuts, so that no other pathway runs into it; a
-      // legged robot's edges are swept at the body height of legged_check,
-      // above what the legs step over). Unknown space does not remove an
-      // edge: it is no change of the scene. Should none fail (the blockage
-      // lies on the leg from the robot to the pathway), the edges at the
-      // blocked point go. Then EvaluateGlobalPathways and RePlan on the
-      // updated graph.
-      const Eigen::Vector3d lift(0.0, 0.0, planar() ? legged.clearance_m - SubGraphBuilder::legged_clearance_m(world)
-                                                    : 0.0);
-      const auto edge_ok = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-        return world.segment_clear(a + lift, b + lift);
-      };
+      // others the change cuts, so that no other pathway runs into it). A
+      // legged robot's edge stays when it clears at the height G_G's nodes
+      // were built at or at the body height of legged_check, above what
+      // the legs step over: an edge beside a table passed the first when
+      // it was made, and a floor voxel mapped one step high fails only the
+      // first. Unknown space does not remove an edge: it is no change of
+      // the scene. Should none fail (the blockage lies on the leg from the
+      // robot to the pathway), the edges at the blocked point go. Then
+      // EvaluateGlobalPathways and RePlan on the updated graph.
+      const auto edge_ok = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return edge_uncut(world, a, b); };
       const Eigen::Vector3d zone = Eigen::Vector3d::Constant(o.blocked_zone_m);
       std::size_t written = 0;
       std::size_t removed = global_.remove_failing_edges_in_box(check.blocked_at - zone, check.blocked_at + zone,
@@ -891,6 +890,16 @@ void LocalExplorer::follow_route(core::Time now, const RobotPose& robot, const P
     break;
   }
   latency_.segment_check.record(since(t0));
+}
+
+bool LocalExplorer::edge_uncut(const map::WorldModel& world, const Eigen::Vector3d& a,
+                               const Eigen::Vector3d& b) const noexcept {
+  if (world.segment_clear(a, b)) return true;
+  if (!planar()) return false;
+  const double lift = legged_check(world, options_.steps.legged.max_step_m).clearance_m -
+                      SubGraphBuilder::legged_clearance_m(world);
+  const Eigen::Vector3d up(0.0, 0.0, lift);
+  return lift > 0.0 && world.segment_clear(a + up, b + up);
 }
 
 }  // namespace stage::explore

@@ -103,6 +103,7 @@ void BM_InsertSubGraph(benchmark::State& state) {
   state.counters["sub_nodes"] = pre.sub.node_count();
   state.counters["sub_edges"] = pre.sub.edge_count();
   state.counters["checks"] = u.collision_checks;
+  state.counters["merged_checks"] = u.merged_checks;
   state.counters["overlap"] = u.overlap_nodes;
   state.counters["inserted"] = u.inserted;
   state.counters["merged"] = u.merged;

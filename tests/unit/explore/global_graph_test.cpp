@@ -148,7 +148,10 @@ TEST(GlobalGraph, TheCollisionCheckRunsOnlyForOverlapCandidates) {
     const PlanningSpace previous_space = gg.previous_space();
     calls.clear();
     const GlobalUpdate u = gg.insert_sub_graph(sub, space, check);
-    EXPECT_EQ(calls.size(), u.collision_checks) << i;
+    // InsertSubGraphs checks the new edges a merge moved first (at most
+    // one per sub-graph edge), then FormConnections its overlap candidates.
+    EXPECT_EQ(calls.size(), u.merged_checks + u.collision_checks) << i;
+    EXPECT_LE(u.merged_checks, sub.edge_count()) << i;
     EXPECT_LE(u.collision_checks, u.overlap_nodes * o.max_overlap_neighbours) << i;
     if (!had_previous) {
       EXPECT_EQ(u.collision_checks, 0u);
@@ -158,7 +161,13 @@ TEST(GlobalGraph, TheCollisionCheckRunsOnlyForOverlapCandidates) {
     }
     const std::set<NodeId> previous_set(previous.begin(), previous.end());
     const std::set<NodeId> current(gg.last_sub_graph_ids().begin(), gg.last_sub_graph_ids().end());
-    for (const auto& c : calls) {
+    for (std::size_t k = 0; k < u.merged_checks; ++k) {
+      // Both ends are global nodes of this sub-graph, at least one merged.
+      EXPECT_TRUE(current.contains(gg.nearest(calls[k].a, 0.0))) << i;
+      EXPECT_TRUE(current.contains(gg.nearest(calls[k].b, 0.0))) << i;
+    }
+    for (std::size_t k = u.merged_checks; k < calls.size(); ++k) {
+      const auto& c = calls[k];
       const NodeId na = gg.nearest(c.a, 0.0);
       const NodeId nb = gg.nearest(c.b, 0.0);
       // One end is an overlap node: a node of this sub-graph in the previous planning space ...
@@ -193,20 +202,21 @@ TEST(GlobalGraph, EdgesTheCheckRejectsAreNotAdded) {
     rejected += u.edges_rejected;
     // Right after the update (a later sub-graph may bring the same pair as its own edge).
     std::size_t refused = 0;
-    for (const auto& c : calls) {
+    for (std::size_t k = 0; k < calls.size(); ++k) {
+      const auto& c = calls[k];  // the merged edges first, then the overlap candidates
       const NodeId a = gg.nearest(c.a, 0.0);
       const NodeId b = gg.nearest(c.b, 0.0);
       ASSERT_NE(a, kNoNode);
       ASSERT_NE(b, kNoNode);
       if (c.free) {
-        EXPECT_TRUE(gg.graph().has_edge(a, b));
+        EXPECT_TRUE(gg.graph().has_edge(a, b)) << k;
       } else {
         ++refused;
         EXPECT_FALSE(gg.graph().has_edge(a, b));
       }
     }
-    EXPECT_EQ(refused, u.edges_rejected);
-    EXPECT_EQ(calls.size() - refused, u.edges_added);
+    EXPECT_EQ(refused, u.edges_rejected + u.merged_rejected);
+    EXPECT_EQ(calls.size() - refused, u.edges_added + (u.merged_checks - u.merged_rejected));
   }
   EXPECT_GT(rejected, 0u);
   EXPECT_GT(added, 0u);
@@ -254,6 +264,50 @@ TEST(GlobalGraph, NearbyNodesMergeIntoOne) {
   EXPECT_EQ(uc.edges_reused, 2u);  // 0-2 and 1-2 are one global edge, found twice
   EXPECT_EQ(gg.graph().neighbours(ids_c[0]).size(), 1u);
   EXPECT_FLOAT_EQ(gg.graph().neighbours(ids_c[0])[0].cost, 1.5F);  // between the global positions
+}
+
+// A merge moves an edge off the segment FormConnections checked (into a
+// table's leg the checked one passed): a new G_G edge with a merged end is
+// checked where G_G puts it and left out when that fails; an edge with no
+// merged end, or one G_G already has, is not checked again.
+TEST(GlobalGraph, AnEdgeThatAMergeMovedIsCheckedWhereItLies) {
+  GlobalGraph gg(small(), 64);
+  gg.insert_sub_graph(grid({0.0, 0.0, 0.0}, 5, 1), aabb_space({-0.5, -0.5, -1.0}, {4.5, 0.5, 1.0}), kFree);
+  ASSERT_EQ(gg.graph().node_count(), 5u);
+  std::vector<RecordingCheck::Call> calls;
+  // An obstacle on x < 0.1: refuses every segment with an end there.
+  const RecordingCheck check{&calls, [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+                               return a.x() >= 0.1 && b.x() >= 0.1;
+                             }};
+  graph::Graph c(graph::GraphCapacity{4, 4});
+  c.add_node({0.2, 0.3, 0.0});  // merges into global node 0 at (0, 0, 0)
+  c.add_node({0.2, 3.0, 0.0});  // new
+  c.add_node({1.2, 3.0, 0.0});  // new
+  c.add_node({1.1, 0.2, 0.0});  // merges into global node 1 at (1, 0, 0)
+  c.add_edge(0, 1, 2.7F);       // moved to (0, 0, 0): checked there, refused
+  c.add_edge(1, 2, 1.0F);       // two new ends: as FormConnections checked it
+  c.add_edge(2, 3, 2.8F);       // moved to (1, 0, 0): checked, free
+  c.add_edge(0, 3, 0.9F);       // global 0-1: G_G has it already
+  const GlobalUpdate u = gg.insert_sub_graph(c, aabb_space({-0.5, -0.5, -1.0}, {1.5, 3.5, 1.0}), check);
+  EXPECT_EQ(u.merged, 2u);
+  EXPECT_EQ(u.inserted, 2u);
+  EXPECT_EQ(u.merged_checks, 2u);
+  EXPECT_EQ(u.merged_rejected, 1u);
+  EXPECT_EQ(u.edges_reused, 3u);
+  ASSERT_GE(calls.size(), 2u);
+  EXPECT_TRUE(calls[0].a.isApprox(Eigen::Vector3d(0.0, 0.0, 0.0)));
+  EXPECT_TRUE(calls[0].b.isApprox(Eigen::Vector3d(0.2, 3.0, 0.0)));
+  EXPECT_FALSE(calls[0].free);
+  EXPECT_TRUE(calls[1].a.isApprox(Eigen::Vector3d(1.2, 3.0, 0.0)));
+  EXPECT_TRUE(calls[1].b.isApprox(Eigen::Vector3d(1.0, 0.0, 0.0)));
+  EXPECT_TRUE(calls[1].free);
+  const auto ids = gg.last_sub_graph_ids();
+  EXPECT_EQ(ids[0], 0u);
+  EXPECT_EQ(ids[3], 1u);
+  EXPECT_FALSE(gg.graph().has_edge(ids[0], ids[1]));
+  EXPECT_TRUE(gg.graph().has_edge(ids[1], ids[2]));
+  EXPECT_TRUE(gg.graph().has_edge(ids[2], ids[3]));
+  EXPECT_TRUE(gg.graph().has_edge(ids[0], ids[3]));
 }
 
 TEST(GlobalGraph, AFullGraphCountsItsDrops) {

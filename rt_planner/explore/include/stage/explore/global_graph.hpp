@@ -11,10 +11,17 @@
 //    at the node's position. So G_G stays sparse where sub-graphs overlap
 //    and one place is one node. The sub-graph's own edges are added between
 //    the mapped global nodes without a collision check (FormConnections
-//    checked them when S_G^i was built); an edge whose two ends merged into
-//    one node is left out. Cost = the distance between the global nodes.
-//    A merged end moves the edge by up to merge_distance_m from the segment
-//    that was checked: keep merge_distance_m below the safety margin.
+//    checked them when S_G^i was built) where neither end moved; an edge
+//    whose two ends merged into one node is left out. A merged end moves
+//    the edge by up to merge_distance_m from the segment that was checked,
+//    into a table's leg or a wall the checked one passed: such an edge,
+//    when G_G does not have it yet, is checked with moved_ok where G_G puts
+//    it and left out when that fails (merged_checks, merged_rejected). The
+//    planner's moved_ok looks for occupied voxels only: the sphere that a
+//    merge moved towards a wall sweeps voxels the lidar has not seen, which
+//    is no obstacle (the segment check before execution has the last word).
+//    The cost stays in the sub-graph: at most one check per sub-graph edge.
+//    Cost of an edge = the distance between the global nodes.
 // 2. DetectOverlap. The overlap is the nodes of S_G^i whose global node
 //    lies inside the previous call's planning space (S_G^(i-1)'s P_vP_s);
 //    the first call, and the first after clear(), has none. A global node
@@ -37,7 +44,8 @@
 // in buffers of max_sub_graph_nodes.
 //
 // Cost of insert_sub_graph: O(sub-graph nodes x (8 cells + the global nodes
-// in them) + sub-graph edges x max_edges_per_node) for step 1, O(sub-graph
+// in them) + sub-graph edges x (max_edges_per_node + at most one edge_free))
+// for step 1, O(sub-graph
 // nodes) point-in-box tests for step 2, O(overlap nodes x (the previous
 // sub-graph's nodes within connect_radius_m + max_overlap_neighbours x
 // (max_edges_per_node + one edge_free))) for step 3, and O(previous
@@ -103,7 +111,9 @@ struct GlobalUpdate {
   std::uint32_t merged = 0;            ///< sub-graph nodes mapped to an existing global node
   std::uint32_t overlap_nodes = 0;     ///< distinct global nodes of the overlap (DetectOverlap)
   std::uint32_t collision_checks = 0;  ///< edge_free calls (FormConnections on the overlap)
-  std::uint32_t edges_reused = 0;      ///< sub-graph edges now in G_G (added or already there), unchecked
+  std::uint32_t edges_reused = 0;      ///< sub-graph edges now in G_G (added or already there)
+  std::uint32_t merged_checks = 0;     ///< moved_ok calls on new sub-graph edges with a merged end (step 1)
+  std::uint32_t merged_rejected = 0;   ///< of those, refused: the edge stays out of G_G
   std::uint32_t edges_added = 0;       ///< overlap edges added after a passing check
   std::uint32_t edges_rejected = 0;    ///< overlap candidates edge_free refused
   std::uint32_t nodes_dropped = 0;     ///< G_G (or the sub-graph buffer) full, or a non-finite position
@@ -118,9 +128,16 @@ class GlobalGraph {
 
   /// UpdateGlobalGraph with the sub-graph `sub` built in `space` (see the
   /// file comment); edge_free(const Eigen::Vector3d& a, const Eigen::Vector3d& b)
-  /// -> bool is the collision check of a candidate overlap edge.
+  /// -> bool is the collision check of a candidate overlap edge, moved_ok
+  /// (same signature) that of a sub-graph edge a merge moved.
+  template <class EdgeFree, class MovedOk>
+  GlobalUpdate insert_sub_graph(const graph::Graph& sub, const PlanningSpace& space, EdgeFree&& edge_free,
+                                MovedOk&& moved_ok) noexcept;
+  /// The same with edge_free for both checks.
   template <class EdgeFree>
-  GlobalUpdate insert_sub_graph(const graph::Graph& sub, const PlanningSpace& space, EdgeFree&& edge_free) noexcept;
+  GlobalUpdate insert_sub_graph(const graph::Graph& sub, const PlanningSpace& space, EdgeFree&& edge_free) noexcept {
+    return insert_sub_graph(sub, space, edge_free, edge_free);
+  }
 
   const graph::Graph& graph() const noexcept { return graph_; }
   /// The nearest global node within max_distance_m of p (ties: the lower
@@ -178,8 +195,11 @@ class GlobalGraph {
     graph::NodeId id;
   };
 
-  /// Step 1 (InsertSubGraphs): fills ids_ and sub_count_, adds the edges.
-  void insert_nodes_and_edges(const graph::Graph& sub, GlobalUpdate& u) noexcept;
+  /// Step 1 (InsertSubGraphs), the nodes: fills ids_, moved_ and sub_count_.
+  void insert_nodes(const graph::Graph& sub, GlobalUpdate& u) noexcept;
+  /// Step 1, the edges (see the file comment).
+  template <class MovedOk>
+  void insert_edges(const graph::Graph& sub, GlobalUpdate& u, MovedOk& moved_ok) noexcept;
   /// A fresh mark for a pass over nodes (first_visit).
   void new_pass() noexcept { ++pass_; }
   /// True the first time n is seen in this pass.
@@ -204,6 +224,7 @@ class GlobalGraph {
   std::uint64_t pass_ = 0;
   // The last inserted sub-graph: a global id per node.
   std::vector<graph::NodeId> ids_;
+  std::vector<std::uint8_t> moved_;  // per sub-graph node: merged into a global node elsewhere
   std::uint32_t sub_count_ = 0;
   // The previous sub-graph for FormConnections: distinct global ids, their
   // positions, and a hash of them by index.
@@ -261,11 +282,52 @@ std::size_t GlobalGraph::remove_failing_edges_in_box(const Eigen::Vector3d& lo, 
   return removed;
 }
 
-template <class EdgeFree>
-GlobalUpdate GlobalGraph::insert_sub_graph(const graph::Graph& sub, const PlanningSpace& space,
-                                           EdgeFree&& edge_free) noexcept {
+template <class MovedOk>
+void GlobalGraph::insert_edges(const graph::Graph& sub, GlobalUpdate& u, MovedOk& moved_ok) noexcept {
+  const std::uint32_t total = sub.node_count();
+  // Each undirected edge once, from its lower sub-graph id.
+  for (graph::NodeId k = 0; k < total; ++k) {
+    for (const graph::Edge& e : sub.neighbours(k)) {
+      if (e.to <= k) continue;
+      const graph::NodeId a = k < sub_count_ ? ids_[k] : graph::kNoNode;
+      const graph::NodeId b = e.to < sub_count_ ? ids_[e.to] : graph::kNoNode;
+      if (a == graph::kNoNode || b == graph::kNoNode) {
+        ++u.edges_dropped;
+        continue;
+      }
+      if (a == b) continue;  // both ends merged into one global node
+      if (graph_.has_edge(a, b)) {
+        ++u.edges_reused;
+        continue;
+      }
+      if (moved_[k] != 0 || moved_[e.to] != 0) {
+        // Not the segment FormConnections checked: check it where it lies
+        // (not when a full row would drop it anyway).
+        if (row_full(a) || row_full(b)) {
+          ++u.edges_dropped;
+          continue;
+        }
+        ++u.merged_checks;
+        if (!moved_ok(graph_.position(a), graph_.position(b))) {
+          ++u.merged_rejected;
+          continue;
+        }
+      }
+      if (add_edge(a, b)) {
+        ++u.edges_reused;
+      } else {
+        ++u.edges_dropped;
+      }
+    }
+  }
+}
+
+template <class EdgeFree, class MovedOk>
+GlobalUpdate GlobalGraph::insert_sub_graph(const graph::Graph& sub, const PlanningSpace& space, EdgeFree&& edge_free,
+                                           MovedOk&& moved_ok) noexcept {
   GlobalUpdate u;
-  insert_nodes_and_edges(sub, u);  // InsertSubGraphs
+  insert_nodes(sub, u);  // InsertSubGraphs
+  insert_edges(sub, u, moved_ok);
   if (has_previous_) {
     new_pass();
     for (std::uint32_t k = 0; k < sub_count_; ++k) {

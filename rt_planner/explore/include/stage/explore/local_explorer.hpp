@@ -162,7 +162,8 @@ struct ExploreCounters {
   std::uint64_t nodes_dropped = 0, edges_dropped = 0;
   std::uint64_t gain_over_budget = 0;    ///< frontier nodes left without a gain by the budget
   std::uint64_t visited = 0;             ///< candidates reached and remembered
-  std::uint64_t global_collision_checks = 0;  ///< UpdateGlobalGraph's checks, all iterations
+  std::uint64_t global_collision_checks = 0;  ///< UpdateGlobalGraph's checks (overlap and merged edges)
+  std::uint64_t global_merged_rejected = 0;   ///< sub-graph edges left out of G_G: a merged end moved them into an obstacle
   std::uint64_t global_nodes_dropped = 0, global_edges_dropped = 0;  ///< G_G full (counted, never a crash)
   std::uint64_t global_plans = 0;          ///< RunGlobalRepositioningPlanner runs
   std::uint64_t candidates_retired = 0;    ///< global candidates seen, visited or unreachable
@@ -317,6 +318,11 @@ class LocalExplorer {
   void emit(core::Time now, GlobalEventKind kind, const RobotPose& robot, const Eigen::Vector3d& at,
             double distance_m, std::uint32_t edges_removed = 0, const char* detail = "") noexcept;
   bool planar() const noexcept { return body_.type == control::RobotType::kLegged; }
+  /// Is the G_G edge a-b free of occupied voxels within the robot sphere
+  /// (unknown ones pass)? A legged robot's edge also passes at the body
+  /// height of legged_check, above what the legs step over. UpdateGraph
+  /// keeps such edges, and InsertSubGraphs takes a merged edge on it.
+  bool edge_uncut(const map::WorldModel& world, const Eigen::Vector3d& a, const Eigen::Vector3d& b) const noexcept;
 
   ExploreMissionOptions options_;
   RobotBody body_;
