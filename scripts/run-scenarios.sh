@@ -1,14 +1,19 @@
 #!/usr/bin/env bash
-# run-scenarios.sh [BUILD_DIR] [OUT_DIR] [MODES]: runs every shipped stage_sim
-# scenario (config/sim/*.yaml with a top-level `scenario:`) in each mode
-# (default "lockstep hil"), one report directory per run
-# (OUT_DIR/<scenario>_<mode>/), then prints one summary line per run and
-# writes OUT_DIR/summary.md. A long evaluation (the hil runs are real time:
-# about 25 minutes for the four scenarios): not part of ctest.
+# run-scenarios.sh [BUILD_DIR] [OUT_DIR] [MODES] [MISSIONS]: runs every
+# shipped stage_sim scenario (config/sim/*.yaml with a top-level `scenario:`)
+# whose mission is in MISSIONS (default "route explore": a scenario with a
+# `route:` flies or walks it, one without explores on its own; every world
+# has an explore scenario, *_explore.yaml) in each mode (default "lockstep
+# hil"), one report directory per run (OUT_DIR/<scenario>_<mode>/), then
+# prints one summary line per run and writes OUT_DIR/summary.md. A long
+# evaluation (the hil runs are real time: tunnel_network_large_explore alone
+# may take its hour): not part of ctest.
+#   scripts/run-scenarios.sh build/release out lockstep explore
 set -uo pipefail
 BUILD_DIR=${1:-build/release}
 OUT=${2:-$BUILD_DIR/scenarios}
 MODES=${3:-lockstep hil}
+MISSIONS=${4:-route explore}
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 SIM="$BUILD_DIR/bin/stage_sim"
 if [ ! -x "$SIM" ]; then
@@ -20,10 +25,13 @@ failed=0
 for f in "$ROOT"/config/sim/*.yaml; do
   grep -q '^scenario:' "$f" || continue
   name=$(basename "$f" .yaml)
+  mission=explore
+  grep -q '^route:' "$f" && mission=route
+  case " $MISSIONS " in *" $mission "*) ;; *) continue ;; esac
   for mode in $MODES; do
     dir="$OUT/${name}_${mode}"
     rm -rf "$dir"
-    echo "== $name ($mode) =="
+    echo "== $name ($mode, $mission) =="
     start=$(date +%s)
     extra=()
     [ "$mode" = hil ] && extra=(--pcap "$dir/$name.pcap")

@@ -27,7 +27,7 @@ TEST(Scenario, EveryShippedScenarioLoads) {
   std::size_t loaded = 0;
   for (const char* name : {"cave.yaml", "corridor_door.yaml", "geb079.yaml",
                            "tunnel_network_large.yaml", "cave_explore.yaml", "geb079_explore.yaml",
-                           "corridor_door_explore.yaml"}) {
+                           "corridor_door_explore.yaml", "tunnel_network_large_explore.yaml"}) {
     SCOPED_TRACE(name);
     const Scenario s = load_scenario(kSimDir + "/" + name);
     EXPECT_FALSE(s.name.empty());
@@ -40,7 +40,7 @@ TEST(Scenario, EveryShippedScenarioLoads) {
     }
     ++loaded;
   }
-  EXPECT_EQ(loaded, 7U);
+  EXPECT_EQ(loaded, 8U);
   EXPECT_EQ(load_scenario(kSimDir + "/cave.yaml").robot, RobotKind::kAerial);
   EXPECT_EQ(load_scenario(kSimDir + "/geb079.yaml").generate, false);
 }
