@@ -84,19 +84,6 @@ bool ControllerLoop::reverses(const RobotState& s) const noexcept {
   return d.norm() > 1e-6 && d.dot(world) < 0.0;
 }
 
-VelocityCommand ControllerLoop::brake() const noexcept {
-  VelocityCommand c = supervisor_.last_command();
-  const double v = std::sqrt(c.vx_mps * c.vx_mps + c.vy_mps * c.vy_mps + c.vz_mps * c.vz_mps);
-  const double dt = stage::core::to_seconds(period_);
-  const double scale = v > 0.0 ? std::max(0.0, v - config_.supervisor.decel_mps2 * dt) / v : 0.0;
-  c.vx_mps *= scale;
-  c.vy_mps *= scale;
-  c.vz_mps *= scale;
-  const double w = std::abs(c.yaw_rate_radps);
-  c.yaw_rate_radps = std::copysign(std::max(0.0, w - config_.supervisor.yaw_decel_radps2 * dt), c.yaw_rate_radps);
-  return c;
-}
-
 TickOutput ControllerLoop::tick(Time now, const LoopInputs& in) noexcept {
   bump(counters_.ticks);
   TickOutput out;
@@ -135,7 +122,8 @@ TickOutput ControllerLoop::tick(Time now, const LoopInputs& in) noexcept {
   requested_ = VelocityCommand{};
   bool solved = false;
   if (braking_ && si.has_segment && state_ok && !in.shutdown) {
-    requested_ = brake();  // along its own velocity, then the NMPC from near rest
+    // Along its own velocity (the controlled stop's ramp), then the NMPC from near rest.
+    requested_ = supervisor_.ramp_down(stage::core::to_seconds(period_));
   } else if (si.has_segment && state_ok && !segment_complete_ && !in.shutdown &&
              supervisor_.mode() != SupervisorMode::kEstop) {
     if (legged_) solve_with(*legged_, s, out);

@@ -811,7 +811,6 @@ void LocalExplorer::follow_route(core::Time now, const RobotPose& robot, const P
         check.traversable = false;
         check.blocked_at = hit.voxel_center;
         check.distance_m = (hit.voxel_center - robot_node_).norm();
-        check.leg = static_cast<std::uint32_t>(i - 1);
         end = check_pts_[n_far - 1];
         checked_m = horizon;
         break;

@@ -91,6 +91,13 @@ bool has_colour(const cv::Mat& img, int u, int v, colors::Bgr c) {
   return p[0] == c.b && p[1] == c.g && p[2] == c.r;
 }
 
+// The colour of the pixel of map point (x, y) in layout l, moved by (du, dv) px.
+bool has_colour_at(const cv::Mat& img, const TopDownLayout& l, double x, double y, colors::Bgr c, int du = 0,
+                   int dv = 0) {
+  const auto [u, v] = l.to_pixel(x, y);
+  return has_colour(img, u + du, v + dv, c);
+}
+
 TEST(SimReport, JsonHasEveryRequiredKeyWithTheRightType) {
   const std::string path = temp_path("report.json");
   write_report_json(sample_report(), path);
@@ -455,8 +462,7 @@ TEST(SimReport, TopDownPictureDrawsTheLocalPlanOverTheMapAndUnderTheTrajectory) 
   const cv::Mat img = topdown_png(in, "map_local_plan.png");
   ASSERT_EQ(img.size(), cv::Size(l.width_px, l.height_px));
   const auto at = [&](double x, double y, colors::Bgr colour, int du = 0, int dv = 0) {
-    const auto [u, v] = l.to_pixel(x, y);
-    return has_colour(img, u + du, v + dv, colour);
+    return has_colour_at(img, l, x, y, colour, du, dv);
   };
   // The side edge over the explored floor; its far node a dot on top.
   EXPECT_TRUE(at(2.0, 2.5, colors::kSubGraphEdge));
@@ -533,8 +539,7 @@ TEST(SimReport, TopDownPictureDrawsTheRemovedEdgesTheReplannedRouteAndHome) {
   const cv::Mat img = topdown_png(in, "map_global_layer.png");
   ASSERT_EQ(img.size(), cv::Size(l.width_px, l.height_px));
   const auto at = [&](double x, double y, colors::Bgr colour, int du = 0, int dv = 0) {
-    const auto [u, v] = l.to_pixel(x, y);
-    return has_colour(img, u + du, v + dv, colour);
+    return has_colour_at(img, l, x, y, colour, du, dv);
   };
   // Removed G_G edge: 3 px thick.
   for (const int dv : {-1, 0, 1}) EXPECT_TRUE(at(5.5, 1.5, colors::kRemovedEdge, 0, dv)) << dv;

@@ -108,8 +108,6 @@ class ControllerLoop {
   /// the last command's velocity (in the world, at heading s.yaw_rad), and
   /// is that faster than kReversalSpeedMps?
   bool reverses(const RobotState& s) const noexcept;
-  /// The last command braked along its own direction for one period.
-  VelocityCommand brake() const noexcept;
 
   ControlConfig config_;
   Duration period_;

@@ -101,6 +101,10 @@ class Supervisor {
   SupervisorMode mode() const noexcept { return mode_; }
   const VelocityCommand& last_command() const noexcept { return last_; }
   std::uint64_t transitions() const noexcept { return transitions_; }
+  /// The last command ramped down over dt_s along its own direction at
+  /// decel_mps2 (the yaw rate at yaw_decel_radps2): the controlled stop's
+  /// step, also the controller loop's reversal brake. Real-time safe.
+  VelocityCommand ramp_down(double dt_s) const noexcept;
 
   /// The non-RT consumer thread: next recorded transition, false when none.
   [[nodiscard]] bool pop_event_from_non_rt(SupervisorEvent& out) noexcept { return events_.pop(out); }
@@ -110,7 +114,6 @@ class Supervisor {
  private:
   TransitionReason fault(Time now, const SupervisorInputs& in) const noexcept;
   void transition(Time now, SupervisorMode to, TransitionReason reason) noexcept;
-  VelocityCommand ramp_down(double dt_s) const noexcept;
   VelocityCommand limit(const VelocityCommand& requested, double dt_s, bool& limited) const noexcept;
 
   ControlLimits limits_;
